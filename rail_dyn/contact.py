@@ -1,0 +1,147 @@
+"""Adaptive distributed sub-spring wheel/rail contact (paper section 2.3, Fig. 5).
+
+Equal linear sub-springs, ``spring_spacing_m`` apart along the rail, cover +-half_window about
+each wheel centre. The compression of each is the overlap of the undeformed wheel (with its
+defects) and the rail surface (deflection + rail defects):
+
+    delta(s) = u_wheel - u_rail(x + s) - d_rail(x + s) - g_wheel(s),
+
+``g_wheel(s) = R - h(s)`` the height of the wheel surface above its lowest circle point at
+longitudinal offset s. The force is the sum of ``k_s max(delta, 0)``; a negative overlap is
+separation (no force). For a round wheel the overlap area grows as delta^1.5, i.e. Hertz's law;
+``k_s`` is calibrated so that the discrete sum equals Hertz, P = C_H delta^1.5, at the static
+wheel load.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .defects import RailSurface, WheelSurface
+from .elements.timoshenko_rail import alpha
+
+__all__ = ["ContactModel", "ContactState", "RAIL_OF_WHEEL"]
+
+#: rail (0 left, 1 right) under each wheel, WHEEL_NAMES order
+RAIL_OF_WHEEL = np.array([0, 1, 0, 1])
+
+
+#: Hermite cubics of eq. 4 as polynomials in xi: N_j(xi) = sum_p _POW[p, j] xi^p, with the
+#: slope columns divided by h (multiply by h at use). Columns: u_n, u'_n, u_n+1, u'_n+1.
+_POW = np.array([[0.5, 1 / 8, 0.5, -1 / 8],
+                 [-0.75, -1 / 8, 0.75, -1 / 8],
+                 [0.0, -1 / 8, 0.0, 1 / 8],
+                 [0.25, 1 / 8, -0.25, 1 / 8]])
+_U_SLOTS = np.array([0, 2, 4, 6])  # the u-DOFs among an element's 8 (eq. 2 order)
+
+
+def hermite_powers(h: float) -> np.ndarray:
+    """(4 powers, 4 u-DOFs) matrix of the u-interpolation of a rail element of length h."""
+    return _POW * np.array([1.0, h, 1.0, h])
+
+
+@dataclass
+class ContactState:
+    force: np.ndarray           # (4,) N, compression positive
+    overlap_centre: np.ndarray  # (4,) m, overlap at the wheel centre line (negative: gap)
+    spring_force: np.ndarray    # (4, n) N
+    element: np.ndarray         # (4, n) rail element of each sub-spring
+    xi: np.ndarray              # (4, n) its local coordinate in [-1, 1]
+    u_dofs: np.ndarray          # (4, 2, 4) u-DOFs of the (at most two) elements under a wheel
+    moments: np.ndarray         # (4, 2, 4) sum f xi^p for p = 0..3 on those elements
+    pow_h: np.ndarray           # (4, 4) hermite_powers(h)
+    elem_dofs: np.ndarray       # (2, n_el, 8) DOF table, for the point-wise view
+
+    @property
+    def active(self) -> np.ndarray:
+        return self.spring_force > 0
+
+    def rail_load(self, n_dof: int) -> np.ndarray:
+        """Consistent nodal forces on the track (eq. 8 for point loads), positive down:
+        F_j = sum_k f_k N_j(xi_k) = sum_p P[p, j] sum_k f_k xi_k^p."""
+        nodal = self.moments @ self.pow_h                      # (4, 2, 4)
+        return np.bincount(self.u_dofs.ravel(), weights=nodal.ravel(), minlength=n_dof)
+
+    def point_view(self, wheel: int, mask: np.ndarray):
+        """(dofs (m, 8), alpha (m, 8)) of the sub-springs of ``wheel`` selected by ``mask``."""
+        e = self.element[wheel, mask]
+        h = self.pow_h[0, 1] * 8  # slope column carries h/8
+        a, _ = alpha(self.xi[wheel, mask], h)
+        return self.elem_dofs[RAIL_OF_WHEEL[wheel], e], a.T
+
+    def centre_view(self, centre: int):
+        """(dofs (4, 8), alpha (4, 8)) interpolating each rail under its wheel's centre."""
+        pairs = [self.point_view(i, np.arange(self.xi.shape[1]) == centre) for i in range(4)]
+        return np.stack([p[0][0] for p in pairs]), np.stack([p[1][0] for p in pairs])
+class ContactModel:
+    """Sub-spring contact for the four wheels over the current track window."""
+
+    def __init__(self, radius: float, spacing: float, half_window: float, hertz: float,
+                 static_load: float, wheels: list[WheelSurface], rails: list[RailSurface]):
+        n_half = int(math.ceil(half_window / spacing))
+        self.s = np.arange(-n_half, n_half + 1) * spacing
+        self.R = radius
+        self.circle_gap = radius - np.sqrt(radius**2 - self.s**2)
+        self.wheels = wheels
+        self.rails = rails
+        self.hertz = hertz
+        # calibration at the static load on a rigid rail, paper section 2.3
+        d0 = (static_load / hertz) ** (2 / 3)
+        self.static_overlap = d0
+        self.k_spring = static_load / np.maximum(d0 - self.circle_gap, 0).sum()
+        self.centre = n_half
+
+    def wheel_gap(self, i: int, theta: float) -> np.ndarray:
+        """g_wheel(s) of wheel i at rolled angle theta (rad)."""
+        surf = self.wheels[i]
+        if surf.empty or not surf.near(theta, self.s[-1] / self.R):
+            return self.circle_gap
+        R, s = self.R, self.s
+        psi = np.arcsin(s / R)
+        r = R + surf.deviation(theta + psi)
+        for _ in range(2):  # fixed point on the polar ray: s = r(phi) sin(psi)
+            psi = np.arcsin(np.clip(s / r, -1, 1))
+            r = R + surf.deviation(theta + psi)
+        return R - np.sqrt(np.maximum(r**2 - s**2, 0.0))
+
+    def evaluate(self, x_wheel, theta, u_wheel, u_track, x_start, h, elem_dofs) -> ContactState:
+        """Contact of the 4 wheels at ground positions ``x_wheel`` (m) and rolled angles
+        ``theta`` (rad), wheel contact-point displacements ``u_wheel`` (m, down) and track
+        displacement vector ``u_track``; the window starts at ground ``x_start`` with rail
+        elements of length ``h``; ``elem_dofs[rail]`` is the (n_elements, 8) DOF table.
+
+        The sub-springs under one wheel span at most two rail elements (window < h), so the
+        rail deflection is evaluated from those elements' polynomial coefficients (Horner).
+        """
+        x = x_wheel[:, None] + self.s[None, :]                    # (4, n)
+        loc = (x - x_start) / h
+        n_el = elem_dofs.shape[1]
+        e_first = np.clip(np.floor(loc[:, 0]).astype(np.int64), 0, n_el - 2)
+        e = np.clip(np.floor(loc).astype(np.int64), e_first[:, None], e_first[:, None] + 1)
+        xi = 2.0 * (loc - e) - 1.0
+        pair = e_first[:, None] + np.arange(2)                    # (4, 2)
+        u_dofs = elem_dofs[RAIL_OF_WHEEL[:, None], pair][:, :, _U_SLOTS]   # (4, 2, 4)
+        pw = hermite_powers(h)
+        coef = u_track[u_dofs] @ pw.T                             # (4, 2, 4 powers)
+        which = e - e_first[:, None]                              # (4, n) in {0, 1}
+        c = np.where(which[..., None] == 0, coef[:, :1, :], coef[:, 1:, :])  # (4, n, 4)
+        u_rail = ((c[..., 3] * xi + c[..., 2]) * xi + c[..., 1]) * xi + c[..., 0]
+        overlap = u_wheel[:, None] - u_rail
+        for i in range(4):
+            rail = self.rails[RAIL_OF_WHEEL[i]]
+            if not rail.empty:
+                overlap[i] -= rail.depth(x[i])
+            overlap[i] -= self.wheel_gap(i, theta[i])
+        f = np.maximum(overlap, 0.0) * self.k_spring
+        # force moments sum f xi^p on each of the two elements, for the consistent load
+        f0 = np.where(which == 0, f, 0.0)
+        f1 = f - f0
+        powers = np.stack([np.ones_like(xi), xi, xi * xi, xi * xi * xi], -1)  # (4, n, 4)
+        moments = np.stack([np.einsum("wn,wnp->wp", f0, powers),
+                            np.einsum("wn,wnp->wp", f1, powers)], 1)         # (4, 2, 4)
+        return ContactState(force=f.sum(1), overlap_centre=overlap[:, self.centre],
+                            spring_force=f, element=e, xi=xi, u_dofs=u_dofs, moments=moments,
+                            pow_h=pw, elem_dofs=elem_dofs)

@@ -1,0 +1,15 @@
+"""Errors raised by rail_dyn. Imports nothing from the rest of the package."""
+
+__all__ = ["RailDynError", "ScenarioError"]
+
+
+class RailDynError(Exception):
+    """Base class of every error rail_dyn raises on purpose."""
+
+
+class ScenarioError(RailDynError, ValueError):
+    """A scenario or parameter value is missing, unknown or out of range.
+
+    The message names the dotted field, the value given and what is allowed,
+    and is raised before any stepping starts.
+    """

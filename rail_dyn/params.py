@@ -1,0 +1,214 @@
+"""Physical parameters of the vehicle, track and contact, with the paper's values as defaults.
+
+Every default names its source: ``paper`` (a value that survives in Appendix A of Hou, Kalousek &
+Dong 2003), ``notes`` (shared/reference/model-notes.md) or ``assumption`` (with the reason).
+SI units throughout; the unit is in each field's name. ``config/paper_parameters.yaml`` is written
+from these definitions (``rail-dyn params``) and a test keeps the two identical.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional
+
+from .errors import ScenarioError
+from .schema import param
+
+__all__ = ["RailParams", "SleeperParams", "PadParams", "BallastParams", "TrackParams",
+           "VehicleParams", "ContactParams", "IntegratorParams", "WHEEL_NAMES", "RAIL_NAMES"]
+
+#: Column order of every per-wheel output (w1 = leading wheelset).
+WHEEL_NAMES = ("w1_left", "w1_right", "w2_left", "w2_right")
+RAIL_NAMES = ("left", "right")
+
+PAPER = "paper, Appendix A"
+
+
+@dataclass(frozen=True)
+class RailParams:
+    """Rail section and steel (AREMA 136RE; paper: 'RE 136')."""
+
+    youngs_modulus_pa: float = param(207e9, gt=0, unit="Pa", doc="Young's modulus of rail steel",
+                                     source="assumption: rail steel, notes")
+    shear_modulus_pa: float = param(207e9 / 2.6, gt=0, unit="Pa", doc="shear modulus, E/(2(1+nu))",
+                                    source="assumption: nu = 0.3, notes")
+    density_kg_per_m3: float = param(7850.0, gt=0, unit="kg/m^3", doc="rail steel density",
+                                     source="assumption: steel; gives 67.4 kg/m for 136RE")
+    area_m2: float = param(85.9e-4, gt=0, unit="m^2", doc="cross-section area A_r (eq. 5)",
+                           source="136RE section (paper names RE 136), notes")
+    second_moment_m4: float = param(3.95e-5, gt=0, unit="m^4", doc="second moment of area I_r",
+                                    source="136RE section, notes")
+    shear_coefficient: float = param(0.34, gt=0, le=1, unit="-",
+                                     doc="Timoshenko shear coefficient T (eq. 5)", source=PAPER)
+
+    @property
+    def mass_per_length(self) -> float:
+        return self.density_kg_per_m3 * self.area_m2
+
+
+@dataclass(frozen=True)
+class SleeperParams:
+    """Sleeper: Euler-Bernoulli beam across the track, 6 elements (paper section 2.2)."""
+
+    spacing_m: float = param(0.6069, gt=0, unit="m", doc="sleeper spacing", source=PAPER)
+    length_m: float = param(2.36, gt=0, unit="m", doc="sleeper length", source=PAPER)
+    mass_kg: float = param(180.0, gt=0, unit="kg", doc="sleeper mass", source=PAPER)
+    bending_stiffness_n_m2: float = param(
+        1.3e6, gt=0, unit="N m^2", doc="sleeper EI in the vertical-transverse plane",
+        source="assumption: North American timber tie (the paper's 136RE/36-in freight setting), "
+               "E ~ 12 GPa hardwood, 0.229 x 0.178 m section; sensitivity in docs/validation.md")
+    width_m: float = param(0.229, gt=0, unit="m", doc="sleeper width along the track (pitch "
+                           "inertia, ballast rotational stiffness)", source="assumption: 9-in tie")
+    depth_m: float = param(0.178, gt=0, unit="m", doc="sleeper depth (pitch inertia)",
+                           source="assumption: 7-in tie")
+
+
+@dataclass(frozen=True)
+class PadParams:
+    """Rail pad between rail and rail seat: massless spring-damper (k_f, c_r of eqs. 5, 7)."""
+
+    stiffness_n_per_m: float = param(200e6, gt=0, unit="N/m", doc="pad stiffness per rail seat",
+                                     source=PAPER)
+    damping_n_s_per_m: float = param(30e3, ge=0, unit="N s/m", doc="pad damping per rail seat",
+                                     source=PAPER)
+    model: str = param("distributed", choices=("distributed", "point"),
+                       doc="'distributed': uniform over length_m, coupled to the rail-seat "
+                           "rotation (paper); 'point': one spring at the sleeper (validation)",
+                       source="paper section 2.2; point option for validation")
+    length_m: float = param(0.229, gt=0, unit="m", doc="length of rail the pad acts on, centred "
+                            "on the sleeper; at most two rail elements (spacing/2)",
+                            source="assumption: the sleeper width")
+
+
+@dataclass(frozen=True)
+class BallastParams:
+    """Ballast: seven massless spring-dampers from the sleeper nodes to a rigid subgrade."""
+
+    stiffness_n_per_m: float = param(40e6, gt=0, unit="N/m", doc="ballast stiffness, read per "
+                                     "`reading`", source=PAPER)
+    damping_n_s_per_m: float = param(50e3, ge=0, unit="N s/m", doc="ballast damping, read per "
+                                     "`reading`", source=PAPER)
+    reading: str = param("per_rail_seat", choices=("per_rail_seat", "per_sleeper"),
+                         doc="whether the paper's 40 MN/m and 50 kN s/m are per rail seat (x2 per "
+                             "sleeper) or per sleeper",
+                         source="decided by the 73 Hz and pad-force ~1/3 facts: "
+                                "docs/validation.md, section 'Ballast reading'")
+    distribution: str = param("tributary", choices=("tributary", "equal"),
+                              doc="how the sleeper's total is shared by the 7 springs: by "
+                                  "tributary length of each node, or equally",
+                              source="assumption: uniform ballast bed under the sleeper")
+
+    def per_sleeper(self) -> tuple[float, float]:
+        """Total (stiffness N/m, damping N s/m) under one sleeper."""
+        n = 2.0 if self.reading == "per_rail_seat" else 1.0
+        return n * self.stiffness_n_per_m, n * self.damping_n_s_per_m
+
+
+@dataclass(frozen=True)
+class TrackParams:
+    """Two-rail FE track (paper section 2.2, Figs. 2-4)."""
+
+    rail: RailParams = param(default_factory=RailParams, doc="rail section")
+    sleeper: SleeperParams = param(default_factory=SleeperParams, doc="sleepers")
+    pad: PadParams = param(default_factory=PadParams, doc="rail pads")
+    ballast: BallastParams = param(default_factory=BallastParams, doc="ballast")
+    rail_centre_distance_m: float = param(1.50, gt=0, unit="m", doc="lateral distance between "
+                                          "the rails' centre lines (wheel contact points)",
+                                          source="assumption: standard gauge, notes")
+    window_sleepers: int = param(20, ge=6, unit="-", doc="sleepers (units) in the FE window",
+                                 source="paper section 2.2: 20 in its examples")
+    mode: str = param("endless", choices=("endless", "fixed"),
+                      doc="'endless': cutting and merging (Fig. 4); 'fixed': one long track, no "
+                          "cutting (reference for the cutting artifact)", source="paper Fig. 4")
+    fixed_margin_sleepers: int = param(8, ge=2, unit="-", doc="fixed mode: sleepers beyond the "
+                                       "outer wheels at start and end of travel",
+                                       source="paper: 8 sleepers beyond the outer wheels")
+    end_damping_n_s_per_m: Optional[float] = param(
+        None, ge=0, unit="N s/m", doc="viscous damper on the vertical DOF of each rail end; "
+        "null: the rail's shear-wave impedance sqrt(T G A rho A)",
+        source="paper section 2.2 (value lost); assumption: impedance match")
+    merge_state: str = param("static", choices=("static", "zero"),
+                             doc="state given to a unit merged at the leading end: the static "
+                                 "deflection of that unit under the vehicle, or rest",
+                             source="notes: a unit entering at rest is a transient source")
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """10-DOF asymmetric vehicle: two wheelsets, two sideframes, half car body (Fig. 1)."""
+
+    car_body_mass_kg: float = param(56900.0, gt=0, unit="kg", doc="half car body mass",
+                                    source=PAPER)
+    car_body_roll_inertia_kg_m2: float = param(
+        8.0e4, gt=0, unit="kg m^2", doc="half car body roll inertia",
+        source="assumption: loaded freight car, radius of gyration ~1.19 m (notes: 0.6e5-1.0e5)")
+    sideframe_mass_kg: float = param(500.0, gt=0, unit="kg", doc="sideframe mass", source=PAPER)
+    sideframe_pitch_inertia_kg_m2: float = param(176.0, gt=0, unit="kg m^2",
+                                                 doc="sideframe pitch inertia", source=PAPER)
+    wheelset_mass_kg: float = param(1300.0, gt=0, unit="kg", doc="wheelset mass", source=PAPER)
+    wheelset_roll_inertia_kg_m2: float = param(1000.0, gt=0, unit="kg m^2",
+                                               doc="wheelset roll inertia", source=PAPER)
+    wheel_radius_m: float = param(0.4572, gt=0, unit="m", doc="nominal wheel radius R (eq. 9)",
+                                  source="assumption: 36-in freight wheel, notes")
+    truck_wheelbase_m: float = param(1.778, gt=0, unit="m", doc="axle spacing 2a", source=PAPER)
+    primary_lateral_spacing_m: float = param(2.0, gt=0, unit="m", doc="lateral distance between "
+                                             "the primary suspensions (journals, sideframes)",
+                                             source="assumption: three-piece truck, notes")
+    secondary_lateral_spacing_m: float = param(2.0, gt=0, unit="m", doc="lateral distance "
+                                               "between the secondary spring nests",
+                                               source="assumption: notes (~2.0 m)")
+    primary_stiffness_n_per_m: float = param(788e6, gt=0, unit="N/m", doc="primary suspension "
+                                             "stiffness per axle box", source=PAPER)
+    primary_damping_n_s_per_m: float = param(3.5e3, ge=0, unit="N s/m", doc="primary damping "
+                                             "per axle box", source=PAPER)
+    secondary_stiffness_n_per_m: float = param(5.0e6, gt=0, unit="N/m", doc="secondary spring "
+                                               "nest stiffness per side",
+                                               source="assumption: notes (4.5-6 MN/m)")
+    secondary_damping_n_s_per_m: float = param(15.8e3, ge=0, unit="N s/m", doc="secondary "
+                                               "damping per side (friction wedges, equivalent "
+                                               "viscous)", source=PAPER)
+    gravity_m_per_s2: float = param(9.81, gt=0, unit="m/s^2", doc="gravity",
+                                    source="notes (static load 148.4 kN)")
+
+    def static_wheel_load(self) -> float:
+        """Weight carried by one wheel of a symmetric vehicle (N): 148.4 kN for the paper's."""
+        return (self.gravity_m_per_s2
+                * ((self.car_body_mass_kg + 2 * self.sideframe_mass_kg) / 4
+                   + self.wheelset_mass_kg / 2))
+
+
+@dataclass(frozen=True)
+class ContactParams:
+    """Adaptive distributed sub-spring contact (paper section 2.3, Fig. 5)."""
+
+    hertz_constant_n_per_m1_5: float = param(
+        0.9e11, gt=0, unit="N/m^1.5", doc="Hertz constant C_H in P = C_H d^1.5 used to "
+        "calibrate the sub-springs at the static load",
+        source="assumption: Hertz, 36-in wheel on a 254 mm rail crown, notes (empirical: 1.15e11)")
+    spring_spacing_m: float = param(0.25e-3, gt=0, le=5e-3, unit="m",
+                                    doc="distance between sub-springs along the rail",
+                                    source="assumption: ~90 springs across the static patch")
+    half_window_m: Optional[float] = param(
+        None, gt=0, le=0.3, unit="m", doc="sub-springs cover +-half_window_m about the wheel "
+        "centre; null: 30 mm, widened to half the longest wheel defect + 20 mm",
+        source="assumption: >2.5x the static patch half-length (11 mm)")
+
+
+@dataclass(frozen=True)
+class IntegratorParams:
+    """Newmark time integration of the track and vehicle, contact explicit (paper Fig. 7)."""
+
+    newmark_beta: float = param(0.25, gt=0, le=0.5, unit="-", doc="Newmark beta",
+                                source="assumption: average acceleration, unconditionally stable")
+    newmark_gamma: float = param(0.5, ge=0.5, le=1.0, unit="-", doc="Newmark gamma",
+                                 source="assumption: no numerical damping")
+    contact_predictor: bool = param(True, doc="evaluate the contact at the Newmark-predicted "
+                                    "positions of the step's end (true) or at the step's start "
+                                    "(false, as the paper's flow chart)",
+                                    source="assumption: halves the lag of the explicit coupling")
+
+    def check(self, path: str) -> None:
+        if self.newmark_beta < 0.25 * (self.newmark_gamma + 0.5) ** 2 - 1e-12:
+            raise ScenarioError(f"{path}.newmark_beta: got {self.newmark_beta}; allowed for "
+                                f"unconditional stability: >= (gamma + 1/2)^2 / 4 = "
+                                f"{0.25 * (self.newmark_gamma + 0.5) ** 2:g}")

@@ -1,0 +1,217 @@
+"""Scenarios: YAML files (or built-in names) -> a validated, frozen :class:`Scenario`.
+
+A scenario names only what differs from the paper's parameter set (the defaults in
+``params.py``). Top-level keys ``speed_kmh``, ``distance_m`` (travel to simulate) and ``dt_s``
+(optional: absent or null applies ``dt = 1e-5 s x 54 / V[km/h]``, the reading of eq. 10 that
+matches the paper's sentence). Everything is checked before any stepping.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any, Mapping, Optional
+
+import yaml
+
+from .defects import RAIL_NAMES, WHEEL_DEFECTS, parse_defect
+from .errors import ScenarioError
+from .params import ContactParams, IntegratorParams, TrackParams, VehicleParams
+from .schema import build, param
+
+__all__ = ["Scenario", "OutputParams", "Sensor", "load_scenario", "builtin_scenarios",
+           "default_dt", "SCENARIO_DIR"]
+
+SCENARIO_DIR = Path(__file__).with_name("scenarios")
+DT0_S = 1e-5      # reference step at 54 km/h (paper section 3)
+V0_KMH = 54.0
+
+
+def default_dt(speed_kmh: float) -> float:
+    """dt = dt0 * 54 / V: shorter steps at higher speed, as the paper's text says (eq. 10 as
+    printed, dt0 * V / 54, contradicts its own sentence; see model notes)."""
+    return DT0_S * V0_KMH / speed_kmh
+
+
+@dataclass(frozen=True)
+class OutputParams:
+    rate_hz: Optional[float] = param(None, gt=0, unit="Hz", doc="output sample rate in "
+                                     "simulated time; null: every step", source="")
+    sleepers: bool = param(True, doc="record pad/ballast forces and displacements of every "
+                           "sleeper in the window")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Sensor:
+    """A virtual wayside sensor fixed to the ground."""
+
+    name: str = param(doc="sensor name (used in outputs and topic names)")
+    kind: str = param(doc="'rail': displacement and acceleration of a rail at a chainage; "
+                      "'sleeper': rail-seat displacements and forces of a sleeper",
+                      choices=("rail", "sleeper"))
+    rail: str = param("left", choices=RAIL_NAMES, doc="rail of a 'rail' sensor")
+    chainage_m: float = param(0.0, unit="m", doc="chainage of a 'rail' sensor")
+    sleeper_index: int = param(0, unit="-", doc="ground index of a 'sleeper' sensor's sleeper "
+                               "(sleeper k lies at chainage k x spacing)")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str = param("custom", doc="scenario name")
+    description: str = param("", doc="free text")
+    speed_kmh: float = param(54.0, gt=0, le=500, unit="km/h", doc="vehicle speed V")
+    distance_m: float = param(3.0, gt=0, le=1e5, unit="m", doc="travel to simulate")
+    dt_s: Optional[float] = param(None, gt=0, le=1e-4, unit="s", doc="time step; null: "
+                                  "1e-5 x 54 / V[km/h]", source="paper section 3, eq. 10")
+    vehicle_start_m: float = param(0.0, unit="m", doc="chainage of the leading wheelset at t=0 "
+                                   "(sleeper 0 is at chainage 0)")
+    vehicle: VehicleParams = param(default_factory=VehicleParams, doc="vehicle")
+    track: TrackParams = param(default_factory=TrackParams, doc="track")
+    contact: ContactParams = param(default_factory=ContactParams, doc="contact")
+    integrator: IntegratorParams = param(default_factory=IntegratorParams, doc="integrator")
+    output: OutputParams = param(default_factory=OutputParams, doc="outputs")
+    defects: tuple = param((), doc="wheel and rail defects (list of mappings with 'type')")
+    sensors: tuple = param((), doc="wayside sensors (list of mappings with 'kind')")
+
+    # ---- derived values
+    @property
+    def speed(self) -> float:
+        """Speed in m/s."""
+        return self.speed_kmh / 3.6
+
+    @property
+    def dt(self) -> float:
+        return self.dt_s if self.dt_s is not None else default_dt(self.speed_kmh)
+
+    def wheel_defects(self, wheel: str) -> list:
+        return [d for d in self.defects if isinstance(d, WHEEL_DEFECTS) and d.wheel == wheel]
+
+    def rail_defects(self, rail: str) -> list:
+        return [d for d in self.defects if not isinstance(d, WHEEL_DEFECTS) and d.rail == rail]
+
+    def contact_half_window(self) -> float:
+        if self.contact.half_window_m is not None:
+            return self.contact.half_window_m
+        longest = max((d.length_m for d in self.defects
+                       if hasattr(d, "first_contact_m")), default=0.0)
+        return max(0.03, longest / 2 + 0.02)
+
+    def check(self, path: str = "") -> None:
+        R = self.vehicle.wheel_radius_m
+        circ = 2 * math.pi * R
+        sp = self.track.sleeper.spacing_m
+        if self.track.pad.length_m > sp / 2 + 1e-12:
+            raise ScenarioError(f"track.pad.length_m: got {self.track.pad.length_m}; allowed: "
+                                f"<= half the sleeper spacing ({sp / 2:g} m, two rail elements)")
+        need = math.ceil(self.vehicle.truck_wheelbase_m / sp) + 2 * 4 + 1
+        if self.track.window_sleepers < need:
+            raise ScenarioError(f"track.window_sleepers: got {self.track.window_sleepers}; "
+                                f"allowed: >= {need} (the wheelbase plus 4 sleepers beyond each "
+                                f"outer wheel; the paper uses 8)")
+        if self.track.rail_centre_distance_m >= self.track.sleeper.length_m:
+            raise ScenarioError(f"track.rail_centre_distance_m: got "
+                                f"{self.track.rail_centre_distance_m}; allowed: < sleeper length "
+                                f"({self.track.sleeper.length_m} m)")
+        if self.contact_half_window() >= sp:
+            raise ScenarioError(f"contact.half_window_m: got {self.contact_half_window()}; "
+                                f"allowed: < sleeper spacing ({sp} m)")
+        lo = self.vehicle_start_m - self.vehicle.truck_wheelbase_m - 1.0
+        hi = self.vehicle_start_m + self.distance_m + 1.0
+        for i, d in enumerate(self.defects):
+            where = f"defects[{i}]"
+            if hasattr(d, "first_contact_m") and not d.first_contact_m < circ:
+                raise ScenarioError(f"{where}.first_contact_m: got {d.first_contact_m}; allowed: "
+                                    f"0 <= value < wheel circumference ({circ:.4f} m)")
+            if hasattr(d, "length_m") and hasattr(d, "first_contact_m") \
+                    and not d.length_m < min(R, 2 * (self.contact_half_window() - 0.005)):
+                raise ScenarioError(f"{where}.length_m: got {d.length_m}; allowed: < "
+                                    f"{min(R, 2 * self.contact_half_window() - 0.01):g} m (wheel "
+                                    f"radius; contact window, contact.half_window_m)")
+            if getattr(d, "depth_m", 0) >= 0.1 * R and d.type == "wheel_shelling":
+                raise ScenarioError(f"{where}.depth_m: got {d.depth_m}; allowed: < {0.1 * R:g} m")
+            if hasattr(d, "extent"):
+                a, b = d.extent()
+                if b < lo or a > hi:
+                    raise ScenarioError(f"{where}: rail defect at chainage {a:g}..{b:g} m is "
+                                        f"never reached; the wheels cover {lo:g}..{hi:g} m "
+                                        f"(vehicle_start_m, distance_m)")
+            if d.type == "wheel_roughness" and d.min_wavelength_m < 2 * self.contact.spring_spacing_m:
+                raise ScenarioError(f"{where}.min_wavelength_m: got {d.min_wavelength_m}; "
+                                    f"allowed: >= 2 x contact.spring_spacing_m")
+        names = [s.name for s in self.sensors]
+        if len(set(names)) != len(names):
+            raise ScenarioError(f"sensors: duplicate names in {names}")
+
+
+def _set_dotted(data: dict, key: str, value: Any) -> None:
+    parts = key.split(".")
+    node = data
+    for i, p in enumerate(parts[:-1]):
+        nxt = parts[i + 1]
+        if isinstance(node, list):
+            p = int(p)
+            node = node[p]
+            continue
+        if p not in node or node[p] is None:
+            node[p] = [] if nxt.isdigit() else {}
+        node = node[p]
+    last = parts[-1]
+    if isinstance(node, list):
+        node[int(last)] = value
+    else:
+        node[last] = value
+
+
+def builtin_scenarios() -> list[str]:
+    return sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
+
+
+def scenario_from_mapping(data: Mapping[str, Any]) -> Scenario:
+    data = dict(data)
+    defects = data.pop("defects", None) or []
+    sensors = data.pop("sensors", None) or []
+    if not isinstance(defects, list):
+        raise ScenarioError(f"defects: got {defects!r}; expected a list of defects")
+    if not isinstance(sensors, list):
+        raise ScenarioError(f"sensors: got {sensors!r}; expected a list of sensors")
+    base = build(Scenario, data)
+    parsed = tuple(parse_defect(d, f"defects[{i}]") for i, d in enumerate(defects))
+    sens = tuple(build(Sensor, s, f"sensors[{i}]") for i, s in enumerate(sensors))
+    sc = replace(base, defects=parsed, sensors=sens)
+    sc.check()
+    return sc
+
+
+def load_scenario(name_or_path: str | Path, overrides: Optional[Mapping[str, Any]] = None
+                  ) -> Scenario:
+    """Load a built-in scenario by name, or a YAML file, and apply dotted-key overrides.
+
+    ``overrides`` maps dotted keys to values, e.g. ``{"speed_kmh": 160.0,
+    "track.ballast.reading": "per_sleeper", "defects.0.length_m": 0.06}``.
+
+    Raises:
+        ScenarioError: unknown scenario, unreadable YAML, or any invalid field (the message
+            names the field, the value and the allowed range).
+    """
+    path = Path(name_or_path)
+    if not path.suffix and (SCENARIO_DIR / f"{name_or_path}.yaml").exists():
+        path = SCENARIO_DIR / f"{name_or_path}.yaml"
+    if not path.exists():
+        raise ScenarioError(f"scenario {str(name_or_path)!r}: no such file or built-in scenario; "
+                            f"built-in: {', '.join(builtin_scenarios())}")
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"scenario {str(path)!r}: not valid YAML: {exc}") from exc
+    if not isinstance(data, dict):
+        raise ScenarioError(f"scenario {str(path)!r}: expected a mapping at the top level")
+    data = copy.deepcopy(data)
+    data.setdefault("name", path.stem)
+    for key, value in (overrides or {}).items():
+        try:
+            _set_dotted(data, key, value)
+        except (IndexError, ValueError, TypeError, AttributeError) as exc:
+            raise ScenarioError(f"override {key!r}: no such field to set ({exc})") from exc
+    return scenario_from_mapping(data)

@@ -1,0 +1,225 @@
+"""Time stepping of the coupled system (paper section 3, Fig. 7) with cutting and merging.
+
+Each step: (1) move the wheels, cutting the trailing unit and merging a new one at the leading
+end after every sleeper spacing of travel (Fig. 4); (2) evaluate the contact explicitly, at the
+Newmark-predicted positions of the step's end by default; (3) solve the track and the vehicle
+separately with their own Newmark integrators. :class:`Simulation` exposes a step-wise interface
+(``step``, ``sample``) for the ROS node, ``stream`` (a generator of samples: bounded memory) and
+``run`` (collects a :class:`~rail_dyn.outputs.Result`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Callable, Iterator, Optional
+
+import numpy as np
+
+from .integrators import BandedNewmark, DenseNewmark, NewmarkConstants
+from .outputs import Result
+from .params import WHEEL_NAMES
+from .scenario import Scenario
+from .statics import StaticState, solve_static
+from .system import CoupledSystem
+from .track import UNIT_DOFS
+
+__all__ = ["Simulation"]
+
+
+class Simulation:
+    """A vehicle running over the track of ``scenario`` from static equilibrium.
+
+    Attributes after construction: ``dt`` (s), ``step_index`` (int), ``t`` (s), ``travel`` (m),
+    ``static`` (the initial :class:`~rail_dyn.statics.StaticState`).
+    """
+
+    def __init__(self, scenario: Scenario):
+        self.scenario = sc = scenario
+        self.system = sysm = CoupledSystem(scenario)
+        self.dt = sc.dt
+        nm = NewmarkConstants(self.dt, sc.integrator.newmark_beta, sc.integrator.newmark_gamma)
+        self._track_int = BandedNewmark(sysm.track.M, sysm.track.C, sysm.track.K, nm)
+        veh = sysm.vehicle
+        self._veh_int = DenseNewmark(veh.M, veh.C, veh.K, nm)
+        self.static: StaticState = solve_static(sysm)
+        self.j0 = sysm.j0_start
+        n = sysm.layout.n_dof
+        self.u = self.static.u_track.copy()
+        self.v = np.zeros(n)
+        self.a = np.zeros(n)
+        self.uv = self.static.u_vehicle.copy()
+        self.vv = np.zeros(10)
+        self.av = np.zeros(10)
+        self._merge_u = (self.static.u_track[-UNIT_DOFS:].copy()
+                         if sc.track.merge_state == "static" else np.zeros(UNIT_DOFS))
+        self.step_index = 0
+        self.contact_state = sysm.contact_at(0.0, self.uv, self.u, self.j0)
+        self.peak_force = self.contact_state.force.copy()
+        self.min_force = self.contact_state.force.copy()
+        self.cuts = 0
+        self._predict = sc.integrator.contact_predictor
+        self._sensor_cache: dict = {}
+
+    # ------------------------------------------------------------------ state
+    @property
+    def t(self) -> float:
+        return self.step_index * self.dt
+
+    @property
+    def travel(self) -> float:
+        return self.scenario.speed * self.t
+
+    def _cut_and_merge(self) -> None:
+        """Fig. 4: drop the trailing unit, append a new one at the leading end."""
+        for x in (self.u, self.v, self.a):
+            x[:-UNIT_DOFS] = x[UNIT_DOFS:]
+        self.u[-UNIT_DOFS:] = self._merge_u
+        self.v[-UNIT_DOFS:] = 0.0
+        self.a[-UNIT_DOFS:] = 0.0
+        self.j0 += 1
+        self.cuts += 1
+        self._sensor_cache.clear()
+
+    def step(self, n: int = 1) -> None:
+        """Advance ``n`` time steps."""
+        sysm = self.system
+        dt = self.dt
+        V = self.scenario.speed
+        n_dof = sysm.layout.n_dof
+        G = sysm.vehicle.contact
+        gravity = sysm.vehicle.gravity
+        for _ in range(n):
+            travel = V * (self.step_index + 1) * dt
+            while sysm.shift_due(travel, self.j0):
+                self._cut_and_merge()
+            if self._predict:
+                half = 0.5 * dt * dt
+                u_p = self.u + dt * self.v + half * self.a
+                uv_p = self.uv + dt * self.vv + half * self.av
+            else:
+                u_p, uv_p = self.u, self.uv
+            cs = sysm.contact_at(travel, uv_p, u_p, self.j0)
+            self._track_int.step(self.u, self.v, self.a, cs.rail_load(n_dof))
+            self._veh_int.step(self.uv, self.vv, self.av, gravity - G.T @ cs.force)
+            self.contact_state = cs
+            self.step_index += 1
+            np.maximum(self.peak_force, cs.force, out=self.peak_force)
+            np.minimum(self.min_force, cs.force, out=self.min_force)
+
+    # ---------------------------------------------------------------- outputs
+    def _rail_interp(self, x_list, rails):
+        key = ("rail", tuple(x_list), tuple(rails), self.j0)
+        hit = self._sensor_cache.get(key)
+        if hit is None:
+            hit = [self.system.rail_point(x, r, self.j0) for x, r in zip(x_list, rails)]
+            self._sensor_cache[key] = hit
+        return hit
+
+    def sample(self) -> dict:
+        """Outputs at the current time as a dict of scalars and arrays (SI units)."""
+        sysm = self.system
+        cs = self.contact_state
+        dofs, al = cs.centre_view(sysm.contact.centre)
+        out = {
+            "t": self.t,
+            "travel": self.travel,
+            "contact_force": cs.force.copy(),
+            "contact_overlap": cs.overlap_centre.copy(),
+            "wheel_displacement": sysm.vehicle.contact @ self.uv,
+            "rail_displacement": np.einsum("wk,wk->w", al, self.u[dofs]),
+            "rail_velocity": np.einsum("wk,wk->w", al, self.v[dofs]),
+            "rail_acceleration": np.einsum("wk,wk->w", al, self.a[dofs]),
+            "vehicle_displacement": self.uv.copy(),
+            "vehicle_velocity": self.vv.copy(),
+            "vehicle_acceleration": self.av.copy(),
+        }
+        if self.scenario.output.sleepers:
+            n_u = sysm.n_units
+            seat = sysm.seat_w_dofs
+            out["sleeper_index"] = np.arange(self.j0, self.j0 + n_u)
+            out["sleeper_displacement"] = self.u[seat]
+            out["sleeper_velocity"] = self.v[seat]
+            out["sleeper_centre_displacement"] = self.u[sysm.sleeper_w[:, 3]]
+            out["pad_force"] = (sysm.pad_K @ self.u + sysm.pad_C @ self.v).reshape(n_u, 2)
+            out["ballast_force"] = (self.u[sysm.sleeper_w] @ sysm.ballast_k
+                                    + self.v[sysm.sleeper_w] @ sysm.ballast_c)
+        rails = [s for s in self.scenario.sensors if s.kind == "rail"]
+        if rails:
+            pts = self._rail_interp([s.chainage_m for s in rails],
+                                    [0 if s.rail == "left" else 1 for s in rails])
+            for s, p in zip(rails, pts):
+                if p is None:
+                    out[f"sensor.{s.name}.displacement"] = math.nan
+                    out[f"sensor.{s.name}.acceleration"] = math.nan
+                else:
+                    out[f"sensor.{s.name}.displacement"] = float(p[1] @ self.u[p[0]])
+                    out[f"sensor.{s.name}.acceleration"] = float(p[1] @ self.a[p[0]])
+        for s in self.scenario.sensors:
+            if s.kind != "sleeper":
+                continue
+            k = s.sleeper_index - self.j0
+            if 0 <= k < sysm.n_units:
+                seat = sysm.seat_w_dofs[k]
+                disp, vel = self.u[seat], self.v[seat]
+                force = sysm.pad_K[2 * k:2 * k + 2] @ self.u + sysm.pad_C[2 * k:2 * k + 2] @ self.v
+            else:
+                disp = vel = force = np.full(2, math.nan)
+            out[f"sensor.{s.name}.displacement"] = np.asarray(disp, float).copy()
+            out[f"sensor.{s.name}.velocity"] = np.asarray(vel, float).copy()
+            out[f"sensor.{s.name}.force"] = np.asarray(force, float)
+        return out
+
+    # ------------------------------------------------------------------- runs
+    def _steps_for(self, distance: Optional[float], duration: Optional[float]) -> int:
+        if distance is not None and duration is not None:
+            raise ValueError("give distance or duration, not both")
+        if duration is None:
+            distance = self.scenario.distance_m if distance is None else distance
+            duration = distance / self.scenario.speed
+        if not duration > 0:
+            raise ValueError(f"duration: got {duration}; allowed: > 0")
+        return int(round(duration / self.dt))
+
+    def output_every(self) -> int:
+        rate = self.scenario.output.rate_hz
+        return 1 if rate is None else max(1, int(round(1.0 / (rate * self.dt))))
+
+    def stream(self, distance: Optional[float] = None, duration: Optional[float] = None,
+               every: Optional[int] = None) -> Iterator[dict]:
+        """Yield a sample every ``every`` steps (default: the scenario's output rate), starting
+        with the initial state; stops after ``distance`` m (default: the scenario's) or
+        ``duration`` s of further travel."""
+        n = self._steps_for(distance, duration)
+        every = every or self.output_every()
+        yield self.sample()
+        done = 0
+        while done < n:
+            k = min(every, n - done)
+            self.step(k)
+            done += k
+            yield self.sample()
+
+    def run(self, distance: Optional[float] = None, duration: Optional[float] = None,
+            every: Optional[int] = None,
+            progress: Optional[Callable[[float], None]] = None) -> Result:
+        """Run and collect every output sample into a :class:`Result`; ``progress(fraction)``
+        is called about 100 times."""
+        n = self._steps_for(distance, duration)
+        every = every or self.output_every()
+        total = n // every + 1
+        tick = max(1, total // 100)
+        samples = []
+        for i, s in enumerate(self.stream(distance, duration, every)):
+            samples.append(s)
+            if progress is not None and i % tick == 0:
+                progress(min(1.0, i / max(1, total - 1)))
+        return Result.from_samples(samples, self, peak=self.peak_force.copy(),
+                                   minimum=self.min_force.copy())
+
+    def __repr__(self) -> str:
+        sc = self.scenario
+        return (f"Simulation({sc.name!r}, V={sc.speed_kmh:g} km/h, dt={self.dt:.3e} s, "
+                f"{self.system.layout.n_dof} track DOFs, step {self.step_index})")
+
+
+WHEEL_COLUMNS = WHEEL_NAMES

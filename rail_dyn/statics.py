@@ -1,0 +1,92 @@
+"""Static equilibrium of the coupled system with the nonlinear contact (Newton's method).
+
+Unknowns: track displacements and the 10 vehicle DOFs. Residual
+``R = [K_t u_t - F_c(u);  K_v u_v - W + G^T P(u)]``, Jacobian ``K + sum k_s g g^T`` over the
+sub-springs in contact, ``g`` the difference of the wheel and rail interpolation vectors.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .errors import RailDynError
+from .system import CoupledSystem
+
+__all__ = ["StaticState", "solve_static"]
+
+
+@dataclass
+class StaticState:
+    u_track: np.ndarray
+    u_vehicle: np.ndarray
+    contact_force: np.ndarray     # (4,) N
+    rail_deflection: np.ndarray   # (4,) m, positive down, under each wheel centre
+    wheel_displacement: np.ndarray  # (4,) m, wheel contact points
+    overlap: np.ndarray           # (4,) m at the wheel centre line
+    iterations: int
+
+
+def solve_static(system: CoupledSystem, travel: float = 0.0, j0: int | None = None,
+                 tol: float = 1e-9, max_iter: int = 50) -> StaticState:
+    j0 = system.j0_start if j0 is None else j0
+    nt = system.layout.n_dof
+    veh = system.vehicle
+    Kt = system.track.K
+    G = veh.contact  # (4, 10)
+    P0 = system.static_load
+    k_lin = 1.5 * P0 / system.contact.static_overlap
+    # start: vehicle on rigid springs k_lin, track at rest -> every wheel overlaps
+    u_v = np.linalg.solve(veh.K + k_lin * G.T @ G, veh.gravity)
+    u_t = np.zeros(nt)
+    k_s = system.contact.k_spring
+    for it in range(1, max_iter + 1):
+        cs = system.contact_at(travel, u_v, u_t, j0)
+        r_t = Kt @ u_t - cs.rail_load(nt)
+        r_v = veh.K @ u_v - veh.gravity + G.T @ cs.force
+        res = np.concatenate([r_t, r_v])
+        # Jacobian: the sub-springs in contact couple wheel point and rail DOFs
+        rows, cols, vals = [], [], []
+        for i in range(4):
+            act = cs.active[i]
+            if not act.any():
+                continue
+            dofs, al = cs.point_view(i, act)  # (m, 8) each
+            # vector over [track dofs..., vehicle dofs]: g = [-alpha at dofs, G_i]
+            gi = np.concatenate([-al, np.broadcast_to(G[i], (al.shape[0], 10))], 1)
+            idx = np.concatenate([dofs, np.broadcast_to(nt + np.arange(10), (al.shape[0], 10))],
+                                 1)
+            rows.append(np.repeat(idx, 18, axis=1).ravel())
+            cols.append(np.tile(idx, (1, 18)).ravel())
+            vals.append((k_s * gi[:, :, None] * gi[:, None, :]).ravel())
+        J = sp.bmat([[Kt, None], [None, sp.csr_matrix(veh.K)]]).tocsr()
+        if rows:
+            J = J + sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows),
+                                                          np.concatenate(cols))),
+                                  shape=J.shape).tocsr()
+        du = spla.spsolve(J.tocsc(), -res)
+        step = 1.0
+        u_t_new, u_v_new = u_t + du[:nt], u_v + du[nt:]
+        # damp a step that would lift a wheel off completely (force -> 0, Jacobian singular)
+        while step > 1e-3:
+            f_try = system.contact_at(travel, u_v_new, u_t_new, j0).force
+            if np.all(f_try > 0) or not np.all(cs.force > 0):
+                break
+            step *= 0.5
+            u_t_new, u_v_new = u_t + step * du[:nt], u_v + step * du[nt:]
+        u_t, u_v = u_t_new, u_v_new
+        if np.abs(du).max() * step < tol * max(1e-3, np.abs(u_v).max()) \
+                and np.abs(res).max() < 1e-6 * P0:
+            break
+    else:
+        raise RailDynError(f"static equilibrium did not converge in {max_iter} Newton "
+                           f"iterations (residual {np.abs(res).max():.3g} N)")
+    cs = system.contact_at(travel, u_v, u_t, j0)
+    dofs, al = cs.centre_view(system.contact.centre)
+    rail_def = np.einsum("wk,wk->w", al, u_t[dofs])
+    return StaticState(u_track=u_t, u_vehicle=u_v, contact_force=cs.force,
+                       rail_deflection=rail_def, wheel_displacement=G @ u_v,
+                       overlap=cs.overlap_centre, iterations=it)

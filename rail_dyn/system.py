@@ -1,0 +1,98 @@
+"""The coupled vehicle/track system of a scenario: matrices, contact and window geometry.
+
+Pure assembly, no time stepping: :class:`CoupledSystem` is what the integrator, the static
+solver and the receptance share. Ground chainage x is measured along the track; sleeper k (its
+ground index) lies at x = k * spacing; the window's first unit is sleeper ``j0``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .contact import RAIL_OF_WHEEL, ContactModel
+from .defects import RailSurface, WheelSurface
+from .params import RAIL_NAMES, WHEEL_NAMES
+from .scenario import Scenario
+from .track import assemble
+from .vehicle import vehicle_matrices
+
+__all__ = ["CoupledSystem"]
+
+
+class CoupledSystem:
+    def __init__(self, scenario: Scenario):
+        sc = self.scenario = scenario
+        tr = sc.track
+        self.spacing = a_s = tr.sleeper.spacing_m
+        self.half_wheelbase = sc.vehicle.truck_wheelbase_m / 2
+        self.vehicle = vehicle_matrices(sc.vehicle, tr.rail_centre_distance_m)
+        if tr.mode == "endless":
+            self.n_units = tr.window_sleepers
+            c0 = sc.vehicle_start_m - self.half_wheelbase
+            self.j0_start = math.floor(c0 / a_s - self.n_units / 2 + 1)
+        else:  # one long fixed track covering the whole travel with margins
+            m = tr.fixed_margin_sleepers
+            x_trail = sc.vehicle_start_m - sc.vehicle.truck_wheelbase_m
+            x_end = sc.vehicle_start_m + sc.distance_m
+            self.j0_start = math.floor(x_trail / a_s) - m
+            self.n_units = math.ceil(x_end / a_s) + m + 1 - self.j0_start
+        self.track = assemble(tr, self.n_units)
+        self.layout = self.track.layout
+        self.h = self.track.element_length
+        lay = self.layout
+        n_el = 4 * self.n_units
+        self.elem_dofs = np.stack([np.stack([lay.element_dofs(r, e) for e in range(n_el)])
+                                   for r in (0, 1)])  # (2, n_el, 8)
+        wheels = [WheelSurface(sc.vehicle.wheel_radius_m, sc.wheel_defects(w))
+                  for w in WHEEL_NAMES]
+        rails = [RailSurface(sc.rail_defects(r)) for r in RAIL_NAMES]
+        self.static_load = sc.vehicle.static_wheel_load()
+        self.contact = ContactModel(sc.vehicle.wheel_radius_m, sc.contact.spring_spacing_m,
+                                    sc.contact_half_window(), sc.contact.hertz_constant_n_per_m1_5,
+                                    self.static_load, wheels, rails)
+        # pad (rail-seat) and ballast force operators: force = P_K u + P_C v
+        seat_w = np.array([[lay.seat_w(u, s) for s in (0, 1)] for u in range(self.n_units)])
+        self.seat_w_dofs = seat_w  # (units, 2)
+        kp, cp = self.track.parts_K["pad"], self.track.parts_C["pad"]
+        self.pad_K = -kp[seat_w.ravel()]
+        self.pad_C = -cp[seat_w.ravel()]
+        from .track import ballast_springs
+        kb, cb = ballast_springs(tr)
+        self.ballast_k, self.ballast_c = kb, cb
+        self.sleeper_w = lay.sleeper[:, :, 0]  # (units, 7)
+
+    # ---- geometry
+    def x_start(self, j0: int) -> float:
+        """Ground chainage of the window's first rail node."""
+        return (j0 - 0.5) * self.spacing
+
+    def wheel_x(self, travel: float) -> np.ndarray:
+        return self.scenario.vehicle_start_m + travel + self.vehicle.x_offset
+
+    def shift_due(self, travel: float, j0: int) -> bool:
+        """Cutting and merging (Fig. 4): the truck centre has passed the window's middle by half
+        a spacing, i.e. it has travelled one spacing since the last cut."""
+        if self.scenario.track.mode != "endless":
+            return False
+        c = self.scenario.vehicle_start_m + travel - self.half_wheelbase
+        return c >= (j0 + self.n_units / 2) * self.spacing
+
+    def rail_point(self, x: float, rail: int, j0: int):
+        """(dofs (8,), alpha (8,)) interpolating rail ``rail`` at ground x, or None if outside."""
+        from .elements.timoshenko_rail import alpha
+        loc = (x - self.x_start(j0)) / self.h
+        e = math.floor(loc)
+        if not 0 <= e < 4 * self.n_units:
+            return None
+        a, _ = alpha(np.array([2 * (loc - e) - 1]), self.h)
+        return self.elem_dofs[rail, e], a[:, 0]
+
+    def contact_at(self, travel, u_vehicle, u_track, j0):
+        x = self.wheel_x(travel)
+        theta = np.full(4, travel / self.scenario.vehicle.wheel_radius_m)
+        u_w = self.vehicle.contact @ u_vehicle
+        return self.contact.evaluate(x, theta, u_w, u_track, self.x_start(j0), self.h,
+                                     self.elem_dofs)
+

@@ -1,0 +1,36 @@
+"""ament_python / pip package for rail_dyn (no ROS needed to install or run the core)."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = "rail_dyn"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test", "test.*"]),
+    package_data={"rail_dyn": ["scenarios/*.yaml"]},
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", glob("config/*.yaml")),
+    ],
+    python_requires=">=3.11",
+    install_requires=["numpy>=1.26", "scipy>=1.11", "pyyaml>=6.0"],
+    extras_require={
+        "plots": ["matplotlib>=3.6"],
+        "test": ["pytest>=7", "matplotlib>=3.6"],
+    },
+    zip_safe=True,
+    maintainer="rail_dyn developers",
+    maintainer_email="rail-dyn@example.com",
+    description="Railway vehicle/track dynamics (Hou, Kalousek & Dong 2003) for ROS 2",
+    license="Apache-2.0",
+    tests_require=["pytest"],
+    entry_points={
+        "console_scripts": [
+            "rail-dyn = rail_dyn.cli:main",
+        ],
+    },
+)
