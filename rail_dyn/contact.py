@@ -74,8 +74,9 @@ class ContactState:
 
     def centre_view(self, centre: int):
         """(dofs (4, 8), alpha (4, 8)) interpolating each rail under its wheel's centre."""
-        pairs = [self.point_view(i, np.arange(self.xi.shape[1]) == centre) for i in range(4)]
-        return np.stack([p[0][0] for p in pairs]), np.stack([p[1][0] for p in pairs])
+        e = self.element[:, centre]
+        a, _ = alpha(self.xi[:, centre], self.pow_h[0, 1] * 8)
+        return self.elem_dofs[RAIL_OF_WHEEL, e], a.T
 class ContactModel:
     """Sub-spring contact for the four wheels over the current track window."""
 

@@ -127,10 +127,13 @@ class TrackParams:
         None, ge=0, unit="N s/m", doc="viscous damper on the vertical DOF of each rail end; "
         "null: the rail's shear-wave impedance sqrt(T G A rho A)",
         source="paper section 2.2 (value lost); assumption: impedance match")
-    merge_state: str = param("static", choices=("static", "zero"),
-                             doc="state given to a unit merged at the leading end: the static "
-                                 "deflection of that unit under the vehicle, or rest",
-                             source="notes: a unit entering at rest is a transient source")
+    merge_state: str = param("extend", choices=("extend", "static", "zero"),
+                             doc="state given to a unit merged at the leading end: 'extend' the "
+                                 "quasi-static continuation of the window's end node (u, v and a "
+                                 "through -K_nn^-1 K_nb); 'static' the unit's static deflection "
+                                 "at the start; 'zero' rest",
+                             source="notes: a unit entering at rest is a transient source; "
+                                    "'extend' measured best, docs/validation.md")
 
 
 @dataclass(frozen=True)

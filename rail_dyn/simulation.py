@@ -52,6 +52,13 @@ class Simulation:
         self.av = np.zeros(10)
         self._merge_u = (self.static.u_track[-UNIT_DOFS:].copy()
                          if sc.track.merge_state == "static" else np.zeros(UNIT_DOFS))
+        # quasi-static continuation of the end node b into the merged DOFs: K_nn x_n = -K_nb x_b
+        K = sysm.track.K.tocsr()
+        nd = n
+        new = np.arange(nd - UNIT_DOFS, nd)
+        bnd = np.arange(nd - UNIT_DOFS - 8, nd - UNIT_DOFS)
+        self._merge_bnd = bnd
+        self._merge_T = -np.linalg.solve(K[new][:, new].toarray(), K[new][:, bnd].toarray())
         self.step_index = 0
         self.contact_state = sysm.contact_at(0.0, self.uv, self.u, self.j0)
         self.peak_force = self.contact_state.force.copy()
@@ -73,9 +80,14 @@ class Simulation:
         """Fig. 4: drop the trailing unit, append a new one at the leading end."""
         for x in (self.u, self.v, self.a):
             x[:-UNIT_DOFS] = x[UNIT_DOFS:]
-        self.u[-UNIT_DOFS:] = self._merge_u
-        self.v[-UNIT_DOFS:] = 0.0
-        self.a[-UNIT_DOFS:] = 0.0
+        if self.scenario.track.merge_state == "extend":
+            T, b = self._merge_T, self._merge_bnd
+            for x in (self.u, self.v, self.a):
+                x[-UNIT_DOFS:] = T @ x[b]
+        else:
+            self.u[-UNIT_DOFS:] = self._merge_u
+            self.v[-UNIT_DOFS:] = 0.0
+            self.a[-UNIT_DOFS:] = 0.0
         self.j0 += 1
         self.cuts += 1
         self._sensor_cache.clear()
@@ -133,14 +145,17 @@ class Simulation:
             "vehicle_velocity": self.vv.copy(),
             "vehicle_acceleration": self.av.copy(),
         }
+        n_u = sysm.n_units
+        sleeper_sensors = [s for s in self.scenario.sensors if s.kind == "sleeper"]
+        if self.scenario.output.sleepers or sleeper_sensors:
+            pad = (sysm.pad_K @ self.u + sysm.pad_C @ self.v).reshape(n_u, 2)
         if self.scenario.output.sleepers:
-            n_u = sysm.n_units
             seat = sysm.seat_w_dofs
             out["sleeper_index"] = np.arange(self.j0, self.j0 + n_u)
             out["sleeper_displacement"] = self.u[seat]
             out["sleeper_velocity"] = self.v[seat]
             out["sleeper_centre_displacement"] = self.u[sysm.sleeper_w[:, 3]]
-            out["pad_force"] = (sysm.pad_K @ self.u + sysm.pad_C @ self.v).reshape(n_u, 2)
+            out["pad_force"] = pad
             out["ballast_force"] = (self.u[sysm.sleeper_w] @ sysm.ballast_k
                                     + self.v[sysm.sleeper_w] @ sysm.ballast_c)
         rails = [s for s in self.scenario.sensors if s.kind == "rail"]
@@ -154,14 +169,11 @@ class Simulation:
                 else:
                     out[f"sensor.{s.name}.displacement"] = float(p[1] @ self.u[p[0]])
                     out[f"sensor.{s.name}.acceleration"] = float(p[1] @ self.a[p[0]])
-        for s in self.scenario.sensors:
-            if s.kind != "sleeper":
-                continue
+        for s in sleeper_sensors:
             k = s.sleeper_index - self.j0
-            if 0 <= k < sysm.n_units:
+            if 0 <= k < n_u:
                 seat = sysm.seat_w_dofs[k]
-                disp, vel = self.u[seat], self.v[seat]
-                force = sysm.pad_K[2 * k:2 * k + 2] @ self.u + sysm.pad_C[2 * k:2 * k + 2] @ self.v
+                disp, vel, force = self.u[seat], self.v[seat], pad[k]
             else:
                 disp = vel = force = np.full(2, math.nan)
             out[f"sensor.{s.name}.displacement"] = np.asarray(disp, float).copy()
@@ -211,8 +223,10 @@ class Simulation:
         samples = []
         for i, s in enumerate(self.stream(distance, duration, every)):
             samples.append(s)
-            if progress is not None and i % tick == 0:
-                progress(min(1.0, i / max(1, total - 1)))
+            if progress is not None and i % tick == 0 and i < total - 1:
+                progress(i / max(1, total - 1))
+        if progress is not None:
+            progress(1.0)
         return Result.from_samples(samples, self, peak=self.peak_force.copy(),
                                    minimum=self.min_force.copy())
 

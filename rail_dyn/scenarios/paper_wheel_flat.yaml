@@ -1,7 +1,9 @@
 # Paper section 4.2 / Figs. 10-11: one fresh flat (eq. 9) on the left leading wheel.
-# The flat's length is lost with the figures; 50 mm is a usual test size.
+# The flat's length and the speed are lost with the figures; 50 mm is a usual test size, and
+# 100 km/h is a speed at which this track lets the wheel leave the rail, as the paper's text
+# describes (in this track a 50 mm flat keeps contact up to about 80 km/h).
 description: "50 mm fresh wheel flat on the left leading wheel (Hou et al. 2003, Figs. 10-11)"
-speed_kmh: 54.0
+speed_kmh: 100.0
 distance_m: 2.5
 defects:
   - type: wheel_flat

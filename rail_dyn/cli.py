@@ -1,0 +1,121 @@
+"""Command line: ``rail-dyn simulate | scenarios | params``. A thin layer over the API."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import yaml
+
+from . import Simulation, builtin_scenarios, load_scenario
+from .errors import RailDynError
+from .params import WHEEL_NAMES
+
+__all__ = ["main"]
+
+
+def parse_sets(items: list[str]) -> dict:
+    """``key=value`` pairs; values are read as YAML scalars (160.0, true, per_sleeper)."""
+    out = {}
+    for item in items or []:
+        if "=" not in item:
+            raise RailDynError(f"--set {item!r}: expected key=value, e.g. speed_kmh=160.0")
+        key, value = item.split("=", 1)
+        out[key.strip()] = yaml.safe_load(value)
+    return out
+
+
+class Progress:
+    """A one-line progress bar on stderr (only on a terminal unless forced)."""
+
+    def __init__(self, label: str, enabled: bool):
+        self.label, self.enabled, self.t0 = label, enabled, time.monotonic()
+
+    def __call__(self, fraction: float) -> None:
+        if not self.enabled:
+            return
+        n = int(fraction * 30)
+        el = time.monotonic() - self.t0
+        eta = el / fraction - el if fraction > 0 else 0.0
+        sys.stderr.write(f"\r{self.label} [{'#' * n}{'.' * (30 - n)}] {fraction * 100:5.1f}% "
+                         f"{el:6.1f} s elapsed, ~{eta:5.1f} s left")
+        if fraction >= 1.0:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
+def cmd_simulate(args) -> int:
+    sc = load_scenario(args.scenario, parse_sets(args.set))
+    sim = Simulation(sc)
+    print(f"{sc.name}: {sc.description}".rstrip(": "))
+    print(f"  V = {sc.speed_kmh:g} km/h, dt = {sim.dt:.4g} s, travel {sc.distance_m:g} m, "
+          f"{sim.system.layout.n_dof} track DOFs ({sim.system.n_units} sleepers, "
+          f"{sc.track.mode}), half bandwidth {sim._track_int.bandwidth}")
+    t0 = time.monotonic()
+    progress = Progress("  stepping", sys.stderr.isatty() or args.progress)
+    r = sim.run(progress=progress)
+    wall = time.monotonic() - t0
+    p0 = sim.system.static_load
+    print(f"  {sim.step_index} steps in {wall:.1f} s ({sim.step_index / wall:,.0f} steps/s, "
+          f"real-time factor {sim.t / wall:.3g}); static wheel load {p0 / 1e3:.1f} kN")
+    print("  wheel      peak kN   min kN   peak/static")
+    for i, name in enumerate(WHEEL_NAMES):
+        print(f"  {name:9s} {r.peak_contact_force[i] / 1e3:8.1f} {r.meta['min_contact_force_n'][i] / 1e3:8.1f}"
+              f" {r.peak_contact_force[i] / p0:10.2f}")
+    if args.plots:
+        from .plots import plot_all
+        for p in plot_all(r, Path(args.plots)):
+            print(f"  wrote {p}")
+    if args.npz:
+        r.save_npz(args.npz)
+        print(f"  wrote {args.npz}")
+    return 0
+
+
+def cmd_scenarios(args) -> int:
+    for name in builtin_scenarios():
+        sc = load_scenario(name)
+        print(f"{name:22s} {sc.description}")
+    return 0
+
+
+def cmd_params(args) -> int:
+    from .paramfile import render_parameters
+    sys.stdout.write(render_parameters())
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="rail-dyn", description=__doc__)
+    sub = p.add_subparsers(dest="command", required=True)
+    s = sub.add_parser("simulate", help="run a scenario, print peak contact forces, plot")
+    s.add_argument("scenario", help="built-in name or YAML path")
+    s.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a scenario field by dotted key (repeatable)")
+    s.add_argument("--plots", metavar="DIR", help="write PNG figures into DIR")
+    s.add_argument("--npz", metavar="FILE", help="save every output history (NumPy .npz)")
+    s.add_argument("--progress", action="store_true", help="progress bar even when not a tty")
+    s.set_defaults(func=cmd_simulate)
+    s = sub.add_parser("scenarios", help="list the built-in scenarios")
+    s.set_defaults(func=cmd_scenarios)
+    s = sub.add_parser("params", help="print the paper's parameter set as commented YAML")
+    s.set_defaults(func=cmd_params)
+    return p
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except RailDynError as exc:
+        print(f"rail-dyn: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("rail-dyn: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

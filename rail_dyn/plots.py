@@ -1,0 +1,101 @@
+"""PNG figures of a run (matplotlib, Agg). Imported only when plots are asked for."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .outputs import Result
+from .params import WHEEL_NAMES
+
+__all__ = ["plot_contact_forces", "plot_wheel_response", "plot_sleeper_response", "plot_all"]
+
+
+def _plt():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def plot_contact_forces(r: Result, path: Path, title: str = "") -> Path:
+    """The four contact forces against travel (paper Fig. 11)."""
+    plt = _plt()
+    fig, axes = plt.subplots(4, 1, figsize=(8, 8), sharex=True)
+    p0 = r.meta["static_wheel_load_n"] / 1e3
+    for i, (ax, name) in enumerate(zip(axes, WHEEL_NAMES)):
+        ax.plot(r.travel, r.contact_force[:, i] / 1e3, lw=0.8)
+        ax.axhline(p0, color="0.6", lw=0.6, ls="--")
+        ax.set_ylabel(f"{name}\nkN")
+        ax.grid(alpha=0.3)
+    axes[0].set_title(title or f"Contact forces, {r.meta['scenario']}, "
+                      f"{r.meta['speed_kmh']:g} km/h (dashed: static load)")
+    axes[-1].set_xlabel("travel of the leading wheelset (m)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_wheel_response(r: Result, path: Path, wheel: int = 0) -> Path:
+    """Contact force, overlap, wheel and rail displacement, rail acceleration under one wheel
+    (paper Figs. 8 and 10)."""
+    plt = _plt()
+    fig, axes = plt.subplots(4, 1, figsize=(8, 8), sharex=True)
+    x = r.travel
+    axes[0].plot(x, r.contact_force[:, wheel] / 1e3, lw=0.8)
+    axes[0].set_ylabel("contact\nforce kN")
+    axes[1].plot(x, r.contact_overlap[:, wheel] * 1e3, lw=0.8)
+    axes[1].axhline(0, color="0.6", lw=0.6)
+    axes[1].set_ylabel("overlap at\ncentre mm")
+    axes[2].plot(x, r.wheel_displacement[:, wheel] * 1e3, lw=0.8, label="wheel")
+    axes[2].plot(x, r.rail_displacement[:, wheel] * 1e3, lw=0.8, label="rail at contact")
+    axes[2].set_ylabel("displacement\nmm (down)")
+    axes[2].legend(loc="upper right", fontsize=8)
+    axes[3].plot(x, r.rail_acceleration[:, wheel] / 9.81, lw=0.6)
+    axes[3].set_ylabel("rail accel.\nat contact g")
+    axes[3].set_xlabel("travel of the leading wheelset (m)")
+    axes[0].set_title(f"{WHEEL_NAMES[wheel]}, {r.meta['scenario']}, {r.meta['speed_kmh']:g} km/h")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_sleeper_response(r: Result, path: Path, index: int, side: int = 0) -> Path:
+    """Pad force, ballast force and rail-seat displacement of ground sleeper ``index``."""
+    plt = _plt()
+    fig, axes = plt.subplots(3, 1, figsize=(8, 6), sharex=True)
+    x = r.travel
+    axes[0].plot(x, r.sleeper_history(index, "pad_force")[:, side] / 1e3, lw=0.8)
+    axes[0].set_ylabel("pad force\nkN")
+    axes[1].plot(x, r.sleeper_history(index, "ballast_force") / 1e3, lw=0.8)
+    axes[1].set_ylabel("ballast force\n(sleeper) kN")
+    axes[2].plot(x, r.sleeper_history(index, "sleeper_displacement")[:, side] * 1e3, lw=0.8)
+    axes[2].set_ylabel("rail-seat\ndispl. mm")
+    axes[2].set_xlabel("travel of the leading wheelset (m)")
+    side_name = "left" if side == 0 else "right"
+    axes[0].set_title(f"Sleeper {index} ({side_name} seat), {r.meta['scenario']}, "
+                      f"{r.meta['speed_kmh']:g} km/h")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_all(r: Result, outdir: Path, sleeper: int | None = None) -> list[Path]:
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    paths = [plot_contact_forces(r, outdir / "contact_forces.png"),
+             plot_wheel_response(r, outdir / "w1_left_response.png", 0)]
+    if "sleeper_index" in r.names:
+        if sleeper is None:  # the sleeper nearest the largest impact
+            i = int(np.argmax(r.contact_force.max(1)))
+            sleeper = int(round(r.travel[i] / 0.6069))
+        paths.append(plot_sleeper_response(r, outdir / f"sleeper_{sleeper}.png", sleeper))
+    return paths
