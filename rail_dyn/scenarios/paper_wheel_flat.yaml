@@ -4,7 +4,7 @@
 # describes (in this track a 50 mm flat keeps contact up to about 80 km/h).
 description: "50 mm fresh wheel flat on the left leading wheel (Hou et al. 2003, Figs. 10-11)"
 speed_kmh: 100.0
-distance_m: 2.5
+distance_m: 2.0
 defects:
   - type: wheel_flat
     wheel: w1_left

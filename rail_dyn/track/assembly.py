@@ -147,5 +147,6 @@ def assemble(track: TrackParams, n_units: int) -> TrackMatrices:
     K = sum(parts_K.values())
     C = sum(parts_C.values())
     K, C = 0.5 * (K + K.T), 0.5 * (C + C.T)  # exact symmetry for the banded Cholesky
+    mats["M"] = 0.5 * (mats["M"] + mats["M"].T)
     return TrackMatrices(layout=lay, M=mats["M"], K=K.tocsr(), C=C.tocsr(), parts_K=parts_K,
                          parts_C=parts_C, element_length=h, spacing=a)

@@ -1,0 +1,109 @@
+"""Sub-spring contact against Hertz and the defect geometries against their formulas."""
+
+import math
+
+import numpy as np
+import pytest
+
+from rail_dyn import load_scenario
+from rail_dyn.contact import ContactModel
+from rail_dyn.defects import (CrushedHead, RailJoint, RailRoughness, RailSurface, WheelFlat,
+                              WheelSurface, fra_psd, GAP_DEPTH_M)
+from rail_dyn.validation import analytic as an
+
+R, C_H, P0 = 0.4572, 0.9e11, 148376.25
+
+
+def rigid_force(model, overlap, theta=0.0, wheel=0):
+    """Contact force of a wheel pressed ``overlap`` into a rigid, straight rail."""
+    g = model.wheel_gap(wheel, theta)
+    return model.k_spring * np.maximum(overlap - g, 0).sum()
+
+
+def make(defects=(), rails=((), ())):
+    wheels = [WheelSurface(R, list(defects) if i == 0 else []) for i in range(4)]
+    return ContactModel(R, 0.25e-3, 0.045, C_H, P0, wheels, [RailSurface(list(r)) for r in rails])
+
+
+def test_calibrated_to_hertz_at_static_load():
+    m = make()
+    d0 = an.hertz_overlap(P0, C_H)
+    assert rigid_force(m, d0) == pytest.approx(P0, rel=1e-12)
+
+
+@pytest.mark.parametrize("factor", [0.3, 0.5, 2.0, 3.0])
+def test_round_wheel_follows_hertz_law(factor):
+    """The overlap area of a circle grows as d^1.5: Hertz at every load, not only the
+    calibration point (discretisation error < 1%)."""
+    m = make()
+    d = an.hertz_overlap(factor * P0, C_H)
+    assert rigid_force(m, d) == pytest.approx(factor * P0, rel=0.01)
+
+
+def test_fresh_flat_gap_is_the_chord():
+    L = 0.05
+    flat = WheelFlat(type="wheel_flat", wheel="w1_left", length_m=L, first_contact_m=0.0)
+    m = make([flat])
+    g = m.wheel_gap(0, 0.0)  # flat centred on the contact point
+    depth = an.flat_depth(L, R)
+    # on the chord the wheel surface is straight, ``depth`` above the circle's lowest point
+    s = m.s
+    on_chord = np.abs(s) < 0.9 * L / 2
+    assert np.allclose(g[on_chord], depth, atol=1e-9)
+    assert depth == pytest.approx(L**2 / (8 * R), rel=0.01)
+    far = np.abs(s) > L / 2 + 1e-3
+    assert np.allclose(g[far], R - np.sqrt(R**2 - s[far] ** 2), atol=1e-12)
+
+
+def test_rounded_flat_depth():
+    L = 0.05
+    flat = WheelFlat(type="wheel_flat", wheel="w1_left", length_m=L, first_contact_m=0.3,
+                     shape="rounded")
+    surf = WheelSurface(R, [flat])
+    dr = surf.deviation(np.array([0.3 / R]))
+    assert -dr[0] == pytest.approx(an.rounded_flat_depth(L, R), rel=1e-12)
+
+
+def test_flat_returns_once_per_revolution():
+    flat = WheelFlat(type="wheel_flat", wheel="w1_left", length_m=0.05, first_contact_m=0.2)
+    surf = WheelSurface(R, [flat])
+    circ = 2 * math.pi * R
+    phi = (np.array([0.2, 0.2 + circ, 0.2 + 2 * circ])) / R
+    assert np.allclose(surf.deviation(phi), surf.deviation(phi[:1]))
+    assert surf.deviation(np.array([(0.2 + 0.1) / R]))[0] == 0.0
+
+
+def test_rail_defects_geometry():
+    ch = CrushedHead(type="crushed_head", rail="right", position_m=1.5, length_m=0.3,
+                     depth_m=1e-3)
+    jt = RailJoint(type="rail_joint", rail="left", position_m=3.0, gap_m=0.01,
+                   dip_depth_m=1e-3, dip_length_m=0.5)
+    assert RailSurface([ch]).depth(np.array([1.5, 1.35, 1.2]))[0] == pytest.approx(1e-3)
+    assert RailSurface([ch]).depth(np.array([1.5, 1.35, 1.2]))[2] == 0.0
+    d = RailSurface([jt]).depth(np.array([3.0, 3.005 + 0.25, 3.6]))
+    assert d[0] == GAP_DEPTH_M
+    assert d[1] == pytest.approx(0.5e-3)
+    assert d[2] == 0.0
+
+
+def test_roughness_is_seeded_and_follows_the_spectrum():
+    kw = dict(type="rail_roughness", rail="left", start_m=0.0, end_m=200.0, fra_class=4,
+              min_wavelength_m=0.5, max_wavelength_m=20.0, n_components=400)
+    a = RailSurface([RailRoughness(seed=1, **kw)]).depth(np.linspace(0, 200, 20001))
+    b = RailSurface([RailRoughness(seed=1, **kw)]).depth(np.linspace(0, 200, 20001))
+    c = RailSurface([RailRoughness(seed=2, **kw)]).depth(np.linspace(0, 200, 20001))
+    assert np.array_equal(a, b) and not np.allclose(a, c)
+    w = np.geomspace(2 * np.pi / 20.0, 2 * np.pi / 0.5, 20001)
+    var = np.trapezoid(fra_psd(w, 4), w) if hasattr(np, "trapezoid") else np.trapz(fra_psd(w, 4), w)
+    assert a.var() == pytest.approx(var, rel=0.25)  # one realisation: within 25%
+    assert a.min() >= 0  # a depth below the nominal top
+
+
+def test_separation_gives_zero_force():
+    m = make()
+    assert rigid_force(m, -1e-4) == 0.0
+
+
+def test_scenario_window_grows_with_long_flats():
+    sc = load_scenario("paper_wheel_flat", {"defects.0.length_m": 0.1})
+    assert sc.contact_half_window() == pytest.approx(0.07)

@@ -1,0 +1,66 @@
+"""Track assembly: DOF count, band, symmetry, shift invariance (cutting and merging)."""
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from rail_dyn import load_scenario
+from rail_dyn.integrators import to_upper_banded
+from rail_dyn.track import UNIT_DOFS, TrackLayout, assemble
+
+PAPER_HALF_BANDWIDTH = 23
+
+
+@pytest.fixture(scope="module")
+def tm():
+    return assemble(load_scenario("paper_steady_state").track, 20)
+
+
+def test_968_dofs_for_20_sleepers(tm):
+    assert tm.layout.n_dof == 968
+    assert TrackLayout(20).n_dof == 20 * 48 + 8
+
+
+@pytest.mark.parametrize("pad", ["distributed", "point"])
+def test_half_bandwidth_not_above_paper(pad):
+    t = assemble(load_scenario("paper_steady_state", {"track.pad.model": pad}).track, 20)
+    _, b = to_upper_banded(t.K + t.M + t.C)
+    assert b == 22 <= PAPER_HALF_BANDWIDTH
+
+
+def test_matrices_symmetric_and_mass_positive(tm):
+    for A in (tm.K, tm.M, tm.C):
+        assert abs(A - A.T).max() == 0
+    assert np.linalg.eigvalsh(tm.M.toarray()).min() > 0
+
+
+def test_window_is_shift_invariant(tm):
+    """Cutting and merging is a shift by one unit: interior blocks repeat every 48 DOFs."""
+    n = tm.layout.n_dof
+    for A in (tm.K, tm.M, tm.C):
+        D = A.toarray()
+        inner = D[UNIT_DOFS:n - 2 * UNIT_DOFS, UNIT_DOFS:n - 2 * UNIT_DOFS]
+        shifted = D[2 * UNIT_DOFS:n - UNIT_DOFS, 2 * UNIT_DOFS:n - UNIT_DOFS]
+        assert np.allclose(inner, shifted, rtol=0, atol=1e-9 * np.abs(D).max())
+
+
+def test_total_mass(tm):
+    sc = load_scenario("paper_steady_state")
+    lay = tm.layout
+    ones = np.zeros(lay.n_dof)
+    ones[lay.rail[:, :, 0].ravel()] = 1
+    ones[lay.sleeper[:, :, 0].ravel()] = 1
+    rail = 2 * sc.track.rail.mass_per_length * 20 * sc.track.sleeper.spacing_m
+    assert ones @ tm.M @ ones == pytest.approx(rail + 20 * sc.track.sleeper.mass_kg, rel=1e-12)
+
+
+def test_uniform_settlement_loads_only_ballast(tm):
+    """Moving everything down by 1 mm rigidly compresses only the ballast: the reaction is the
+    ballast stiffness of every sleeper (pads and beams carry nothing)."""
+    sc = load_scenario("paper_steady_state")
+    lay = tm.layout
+    u = np.zeros(lay.n_dof)
+    u[lay.rail[:, :, 0].ravel()] = 1e-3
+    u[lay.sleeper[:, :, 0].ravel()] = 1e-3
+    total = (tm.K @ u).sum()
+    assert total == pytest.approx(20 * sc.track.ballast.per_sleeper()[0] * 1e-3, rel=1e-9)
