@@ -319,7 +319,7 @@ class WheelSurface:
 class RailSurface:
     """Depth of one rail's surface below nominal at ground chainage x (m)."""
 
-    def __init__(self, defects: list, table_step: float = 1e-4):
+    def __init__(self, defects: list, table_step: float = 1e-3):
         self.defects = list(defects)
         self._rough = []
         for d in self.defects:
@@ -330,13 +330,14 @@ class RailSurface:
                 wc = np.sqrt(w[1:] * w[:-1])
                 amp = d.scale * np.sqrt(2 * fra_psd(wc, d.fra_class) * np.diff(w))
                 ph = rng.uniform(0, 2 * math.pi, wc.size)
-                x = np.arange(d.start_m, d.end_m + table_step, table_step)
+                step = min(table_step, d.min_wavelength_m / 50)  # interpolation error < 0.1%
+                x = np.arange(d.start_m, d.end_m + step, step)
                 z = np.zeros_like(x)
                 for k in range(0, wc.size, 50):  # blocks keep memory bounded
                     z += (amp[k:k + 50, None]
                           * np.cos(wc[k:k + 50, None] * x[None, :] + ph[k:k + 50, None])).sum(0)
                 z -= z.max()  # roughness below the nominal top: depth >= 0
-                self._rough.append((d.start_m, table_step, -z))
+                self._rough.append((d.start_m, step, -z))
         self.empty = not self.defects
 
     def depth(self, x: np.ndarray) -> np.ndarray:
