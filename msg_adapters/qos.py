@@ -1,0 +1,45 @@
+"""QoS profiles of the topics, as rosbag2 (Jazzy) records them in metadata.yaml and MCAP.
+
+Only plain data here; the rclpy node builds rclpy QoSProfile objects from the same values.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import yaml
+
+__all__ = ["Qos", "CLOCK_QOS", "reliable", "qos_yaml"]
+
+_INFINITE = {"sec": 9223372036, "nsec": 854775807}  # rmw's "infinite" duration
+
+
+@dataclass(frozen=True)
+class Qos:
+    reliability: str = "reliable"      # or "best_effort"
+    durability: str = "volatile"       # or "transient_local"
+    history: str = "keep_last"
+    depth: int = 10
+
+    def as_rosbag2(self) -> dict:
+        """One entry of ``offered_qos_profiles`` (Jazzy: enum names, durations sec/nsec)."""
+        return {"history": self.history, "depth": self.depth, "reliability": self.reliability,
+                "durability": self.durability, "deadline": dict(_INFINITE),
+                "lifespan": dict(_INFINITE), "liveliness": "automatic",
+                "liveliness_lease_duration": dict(_INFINITE),
+                "avoid_ros_namespace_conventions": False}
+
+
+#: /clock as rclpy's time source subscribes to it: best effort, depth 1
+CLOCK_QOS = Qos(reliability="best_effort", depth=1)
+
+
+def reliable(depth: int) -> Qos:
+    """Detector inputs: RELIABLE, KEEP_LAST deep enough that nothing is dropped (a reliable
+    publisher also serves best-effort subscribers)."""
+    return Qos(reliability="reliable", depth=depth)
+
+
+def qos_yaml(qos: Qos) -> str:
+    """The MCAP channel metadata value ``offered_qos_profiles`` (a YAML list)."""
+    return yaml.safe_dump([qos.as_rosbag2()], sort_keys=False)
