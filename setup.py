@@ -17,10 +17,11 @@ setup(
         ("share/" + package_name + "/config", glob("config/*.yaml")),
     ],
     python_requires=">=3.11",
-    install_requires=["numpy>=1.26", "scipy>=1.11", "pyyaml>=6.0"],
+    install_requires=["numpy>=1.26", "scipy>=1.11", "pyyaml>=6.0", "mcap>=1.1",
+                      "rosbags>=0.10"],
     extras_require={
         "plots": ["matplotlib>=3.6"],
-        "test": ["pytest>=7", "matplotlib>=3.6"],
+        "test": ["pytest>=7", "matplotlib>=3.6", "mcap-ros2-support>=0.5"],
     },
     zip_safe=True,
     maintainer="rail_dyn developers",

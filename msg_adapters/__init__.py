@@ -1,6 +1,9 @@
-"""Simulation samples -> ROS 2 messages and bags. Nothing here yet: the ROS 2 node issue fills it.
+"""ROS 2 side of rail_dyn without ROS: Jazzy message types and CDR bytes (``typestore``),
+QoS (``qos``), the topic table (``topics``), message builders (``messages``), rosbag2 MCAP bags
+(``bag``) and reading them back (``replay``).
 
-May import ``rail_dyn`` (outputs) but ``rail_dyn`` never imports this package.
+May import nothing from ``rail_dyn``; ``rail_dyn.sim_service`` (the publishing loop) imports
+this package, the model never does.
 """
 
-__all__: list[str] = []
+__all__ = ["typestore", "qos", "topics", "messages", "bag", "replay"]

@@ -74,6 +74,46 @@ def cmd_simulate(args) -> int:
     return 0
 
 
+def cmd_run(args) -> int:
+    """The service core without ROS: the same messages the node publishes, into a bag."""
+    import signal
+
+    from msg_adapters.bag import BagWriter
+
+    from .sim_service import SimulatorService
+    sc = load_scenario(args.scenario, parse_sets(args.set))
+    svc = SimulatorService(sc, namespace=args.namespace, output_rate_hz=args.rate)
+    bag = BagWriter(args.out)
+
+    def on_term(signum, frame):  # SIGTERM -> the same clean close as Ctrl-C
+        raise KeyboardInterrupt
+    signal.signal(signal.SIGTERM, on_term)
+    print(f"{sc.name}: V = {sc.speed_kmh:g} km/h, dt = {svc.sim.dt:.4g} s, outputs every "
+          f"{svc.every} steps ({1 / (svc.every * svc.sim.dt):,.0f} Hz), {len(svc.topics)} topics"
+          f" -> {args.out}")
+    progress = Progress("  running", sys.stderr.isatty() or args.progress)
+    try:
+        summ = svc.run([bag], pace=args.pace, progress=progress)
+    except KeyboardInterrupt:
+        print(f"\ninterrupted at t = {svc.sim.t:.6f} s: bag closed and complete "
+              f"({bag.message_count} messages) in {args.out}", file=sys.stderr)
+        return 130
+    print(f"  {summ.steps} steps, {summ.sim_time_s:.4f} s simulated in {summ.wall_s:.1f} s "
+          f"({summ.steps_per_second:,.0f} steps/s, real-time factor "
+          f"{summ.sim_time_s / summ.wall_s:.3g}); {summ.messages} messages")
+    for name, pk in zip(WHEEL_NAMES, summ.peak_contact_force_n):
+        print(f"  {name:9s} peak contact force {pk / 1e3:7.1f} kN")
+    print(f"  wrote {args.out}")
+    return 0
+
+
+def cmd_recover(args) -> int:
+    from msg_adapters.bag import recover
+    n = recover(args.bag)
+    print(f"{args.bag}: rewritten with summary and metadata, {n} messages kept")
+    return 0
+
+
 def cmd_scenarios(args) -> int:
     for name in builtin_scenarios():
         sc = load_scenario(name)
@@ -98,6 +138,21 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--npz", metavar="FILE", help="save every output history (NumPy .npz)")
     s.add_argument("--progress", action="store_true", help="progress bar even when not a tty")
     s.set_defaults(func=cmd_simulate)
+    s = sub.add_parser("run", help="run the simulator service without ROS and record its "
+                       "topics into a rosbag2 (MCAP) bag")
+    s.add_argument("scenario", help="built-in name or YAML path")
+    s.add_argument("--set", action="append", metavar="KEY=VALUE", help="scenario override")
+    s.add_argument("--out", required=True, metavar="BAG_DIR", help="new bag directory")
+    s.add_argument("--rate", type=float, default=10_000.0, metavar="HZ",
+                   help="output rate in simulated time (default 10000)")
+    s.add_argument("--namespace", default="rail_dyn", help="topic namespace (default rail_dyn)")
+    s.add_argument("--pace", type=float, default=0.0,
+                   help="real-time pacing factor (0: as fast as possible)")
+    s.add_argument("--progress", action="store_true", help="progress bar even when not a tty")
+    s.set_defaults(func=cmd_run)
+    s = sub.add_parser("recover", help="rewrite a bag whose writer was killed (SIGKILL)")
+    s.add_argument("bag", metavar="BAG_DIR")
+    s.set_defaults(func=cmd_recover)
     s = sub.add_parser("scenarios", help="list the built-in scenarios")
     s.set_defaults(func=cmd_scenarios)
     s = sub.add_parser("params", help="print the paper's parameter set as commented YAML")

@@ -83,7 +83,13 @@ class Scenario:
 
     @property
     def dt(self) -> float:
-        return self.dt_s if self.dt_s is not None else default_dt(self.speed_kmh)
+        """Time step (s), rounded to a whole nanosecond so that time = step x dt is exact."""
+        dt = self.dt_s if self.dt_s is not None else default_dt(self.speed_kmh)
+        return max(1, round(dt * 1e9)) * 1e-9
+
+    @property
+    def dt_ns(self) -> int:
+        return round(self.dt * 1e9)
 
     def wheel_defects(self, wheel: str) -> list:
         return [d for d in self.defects if isinstance(d, WHEEL_DEFECTS) and d.wheel == wheel]
@@ -143,6 +149,13 @@ class Scenario:
         names = [s.name for s in self.sensors]
         if len(set(names)) != len(names):
             raise ScenarioError(f"sensors: duplicate names in {names}")
+
+
+def _merge(base: dict, top: dict) -> dict:
+    out = dict(base)
+    for k, v in top.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
 
 
 def _set_dotted(data: dict, key: str, value: Any) -> None:
@@ -209,6 +222,20 @@ def load_scenario(name_or_path: str | Path, overrides: Optional[Mapping[str, Any
         raise ScenarioError(f"scenario {str(path)!r}: expected a mapping at the top level")
     data = copy.deepcopy(data)
     data.setdefault("name", path.stem)
+    seen = {path.stem}
+    while "extends" in data:  # a scenario may build on another: deep merge, lists replaced
+        base_name = data.pop("extends")
+        if base_name in seen:
+            raise ScenarioError(f"extends: {base_name!r} forms a cycle")
+        seen.add(base_name)
+        base_path = SCENARIO_DIR / f"{base_name}.yaml"
+        if not base_path.exists():
+            base_path = path.parent / str(base_name)
+        if not base_path.exists():
+            raise ScenarioError(f"extends: got {base_name!r}; allowed: a built-in scenario "
+                                f"({', '.join(builtin_scenarios())}) or a YAML path")
+        base = yaml.safe_load(base_path.read_text()) or {}
+        data = _merge(base, data)
     for key, value in (overrides or {}).items():
         try:
             _set_dotted(data, key, value)

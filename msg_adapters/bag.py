@@ -1,0 +1,204 @@
+"""rosbag2 bag directories with one MCAP file, written and read without ROS.
+
+:class:`BagWriter` writes what ``ros2 bag record`` would: profile ``ros2``, ``cdr`` messages,
+``ros2msg`` schemas (nested definitions concatenated as rosbag2 does), channel metadata
+``offered_qos_profiles`` and ``topic_type_hash``, log time = publish time = the message's
+simulated time, a summary at the end, and ``metadata.yaml`` version 9 (Jazzy). Chunks are
+small and flushed as they fill, so after a SIGKILL the file is readable up to its last chunk;
+:func:`recover` rewrites such a bag complete. A context manager: leaving it by an exception
+(Ctrl-C, SIGTERM turned into an exception by the caller) still closes the bag properly.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Iterator, NamedTuple
+
+import yaml
+from mcap.reader import NonSeekingReader, make_reader
+from mcap.writer import CompressionType, Writer
+
+from .qos import qos_yaml
+from .topics import Topic
+from .typestore import msgdef, type_hash
+
+__all__ = ["BagWriter", "BagMessage", "read_bag", "recover", "mcap_path", "BagError"]
+
+ROS_DISTRO = "jazzy"
+
+
+class BagError(Exception):
+    """A bag that cannot be written or read."""
+
+
+class BagMessage(NamedTuple):
+    topic: str
+    type: str
+    log_time_ns: int
+    data: bytes
+
+
+def mcap_path(bag_dir: Path) -> Path:
+    return Path(bag_dir) / f"{Path(bag_dir).name}_0.mcap"
+
+
+class BagWriter:
+    """Write a rosbag2 (Jazzy, MCAP) bag directory. Refuses to overwrite an existing one."""
+
+    def __init__(self, bag_dir: str | Path, *, chunk_size: int = 256 * 1024,
+                 compression: str = "zstd"):
+        self.dir = Path(bag_dir)
+        if self.dir.exists():
+            raise BagError(f"{self.dir}: exists; choose a new bag directory (rosbag2 never "
+                           f"overwrites one)")
+        self._chunk_size = chunk_size
+        self._compression = {"zstd": CompressionType.ZSTD, "none": CompressionType.NONE}[
+            compression]
+        self._channels: dict[str, tuple[int, Topic]] = {}
+        self._counts: dict[str, int] = {}
+        self._first = None
+        self._last = None
+        self._file = None
+        self._writer = None
+        self.closed = False
+
+    # ---- lifecycle
+    def open(self, topics: list[Topic]) -> "BagWriter":
+        self.dir.mkdir(parents=True)
+        self._file = open(mcap_path(self.dir), "wb")
+        self._writer = Writer(self._file, chunk_size=self._chunk_size,
+                              compression=self._compression)
+        self._writer.start(profile="ros2", library="rail_dyn")
+        schemas: dict[str, int] = {}
+        for t in topics:
+            if t.type not in schemas:
+                schemas[t.type] = self._writer.register_schema(
+                    name=t.type, encoding="ros2msg", data=msgdef(t.type).encode())
+            cid = self._writer.register_channel(
+                topic=t.name, message_encoding="cdr", schema_id=schemas[t.type],
+                metadata={"offered_qos_profiles": qos_yaml(t.qos),
+                          "topic_type_hash": type_hash(t.type)})
+            self._channels[t.name] = (cid, t)
+            self._counts[t.name] = 0
+        self._write_metadata()  # a bag directory from the start; rewritten on close
+        return self
+
+    def write(self, topic: Topic, data: bytes, stamp_ns: int) -> None:
+        cid, _ = self._channels[topic.name]
+        seq = self._counts[topic.name]
+        self._writer.add_message(channel_id=cid, log_time=stamp_ns, data=data,
+                                 publish_time=stamp_ns, sequence=seq)
+        self._counts[topic.name] = seq + 1
+        if self._first is None:
+            self._first = stamp_ns
+        self._last = stamp_ns
+
+    def close(self) -> None:
+        if self.closed or self._writer is None:
+            return
+        self._writer.finish()
+        self._file.flush()
+        self._file.close()
+        self._write_metadata()
+        self.closed = True
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+    @property
+    def message_count(self) -> int:
+        return sum(self._counts.values())
+
+    def _write_metadata(self) -> None:
+        write_metadata(self.dir, [(t, self._counts[name]) for name, (_, t) in
+                                  self._channels.items()], self._first, self._last)
+
+
+def write_metadata(bag_dir: Path, topics: list[tuple[Topic, int]], first, last) -> None:
+    """metadata.yaml, version 9 (rosbag2 Jazzy)."""
+    first = first or 0
+    duration = (last - first) if last is not None else 0
+    total = sum(n for _, n in topics)
+    info = {
+        "version": 9,
+        "storage_identifier": "mcap",
+        "duration": {"nanoseconds": duration},
+        "starting_time": {"nanoseconds_since_epoch": first},
+        "message_count": total,
+        "topics_with_message_count": [
+            {"topic_metadata": {"name": t.name, "type": t.type, "serialization_format": "cdr",
+                                "offered_qos_profiles": [t.qos.as_rosbag2()],
+                                "type_description_hash": type_hash(t.type)},
+             "message_count": n} for t, n in topics],
+        "compression_format": "",
+        "compression_mode": "",
+        "relative_file_paths": [mcap_path(bag_dir).name],
+        "files": [{"path": mcap_path(bag_dir).name,
+                   "starting_time": {"nanoseconds_since_epoch": first},
+                   "duration": {"nanoseconds": duration}, "message_count": total}],
+        "custom_data": {"writer": "rail_dyn", "written_at": time.strftime("%Y-%m-%dT%H:%M:%S")},
+        "ros_distro": ROS_DISTRO,
+    }
+    tmp = Path(bag_dir) / "metadata.yaml.tmp"
+    tmp.write_text(yaml.safe_dump({"rosbag2_bagfile_information": info}, sort_keys=False))
+    tmp.replace(Path(bag_dir) / "metadata.yaml")  # atomic: never a half-written metadata
+
+
+def read_bag(bag_dir: str | Path, topics=None, complete: bool = True) -> Iterator[BagMessage]:
+    """Messages in log-time order. ``complete=False`` reads a bag without a summary (after a
+    crash) record by record up to its last complete chunk."""
+    path = mcap_path(Path(bag_dir))
+    with open(path, "rb") as f:
+        if complete:
+            reader = make_reader(f)
+            it = reader.iter_messages(topics=topics, log_time_order=True)
+        else:
+            it = _iter_partial(f, topics)
+        for schema, channel, message in it:
+            yield BagMessage(channel.topic, schema.name if schema else "", message.log_time,
+                             bytes(message.data))
+
+
+def _iter_partial(f, topics):
+    reader = NonSeekingReader(f, validate_crcs=True)
+    try:
+        for item in reader.iter_messages(topics=topics, log_time_order=False):
+            yield item
+    except Exception:  # noqa: BLE001 - the truncated tail of a killed writer
+        return
+
+
+def recover(bag_dir: str | Path) -> int:
+    """Rewrite a bag whose writer was killed: keep every message of its complete chunks, write
+    the summary and metadata.yaml. Returns the number of messages kept."""
+    bag_dir = Path(bag_dir)
+    meta = yaml.safe_load((bag_dir / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    from .qos import Qos
+    tops = []
+    for entry in meta["topics_with_message_count"]:
+        tm = entry["topic_metadata"]
+        q = tm["offered_qos_profiles"][0]
+        tops.append(Topic(tm["name"], tm["type"], Qos(reliability=q["reliability"],
+                                                      durability=q["durability"],
+                                                      history=q["history"], depth=q["depth"])))
+    msgs = list(read_bag(bag_dir, complete=False))
+    src = mcap_path(bag_dir)
+    backup = src.with_suffix(".mcap.broken")
+    src.rename(backup)
+    tmp_dir = bag_dir.with_name(bag_dir.name + ".recovering")
+    with BagWriter(tmp_dir).open(tops) as w:
+        by_name = {t.name: t for t in tops}
+        for m in msgs:
+            w.write(by_name[m.topic], m.data, m.log_time_ns)
+    mcap_path(tmp_dir).rename(src)
+    (tmp_dir / "metadata.yaml").replace(bag_dir / "metadata.yaml")
+    tmp_dir.rmdir()
+    # the metadata names the file by the directory: rewrite with the right name
+    write_metadata(bag_dir, [(t, sum(1 for m in msgs if m.topic == t.name)) for t in tops],
+                   msgs[0].log_time_ns if msgs else None, msgs[-1].log_time_ns if msgs else None)
+    return len(msgs)

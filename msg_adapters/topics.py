@@ -1,0 +1,47 @@
+"""The topic interface: names (relative to the node's namespace), types and QoS."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .qos import CLOCK_QOS, Qos, reliable
+
+__all__ = ["Topic", "simulator_topics", "resolve", "WHEELS", "IMPACTS", "DIAGNOSTICS",
+           "SLEEPERS"]
+
+WHEELS = ("w1_left", "w1_right", "w2_left", "w2_right")
+DIAGNOSTICS = "diagnostics"
+SLEEPERS = "wayside/sleepers"
+IMPACTS = "wayside/impacts"
+#: deep enough for every sample of a long burst (the node publishes blocks without waiting)
+INPUT_DEPTH = 1000
+
+
+@dataclass(frozen=True)
+class Topic:
+    name: str       # absolute, resolved
+    type: str       # pkg/msg/Type
+    qos: Qos
+
+
+def resolve(namespace: str, relative: str) -> str:
+    ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
+    return f"{ns}/{relative}"
+
+
+def simulator_topics(namespace: str, rail_sensors, sleeper_sensors) -> dict[str, Topic]:
+    """Key -> Topic for the simulator's outputs; keys are the relative names."""
+    t = {"/clock": Topic("/clock", "rosgraph_msgs/msg/Clock", CLOCK_QOS)}
+    for w in WHEELS:
+        rel = f"wheels/{w}/contact_force"
+        t[rel] = Topic(resolve(namespace, rel), "geometry_msgs/msg/WrenchStamped",
+                       reliable(INPUT_DEPTH))
+    for s in rail_sensors:
+        rel = f"wayside/{s}/imu/data_raw"
+        t[rel] = Topic(resolve(namespace, rel), "sensor_msgs/msg/Imu", reliable(INPUT_DEPTH))
+    if sleeper_sensors:
+        t[SLEEPERS] = Topic(resolve(namespace, SLEEPERS), "sensor_msgs/msg/JointState",
+                            reliable(INPUT_DEPTH))
+    t[DIAGNOSTICS] = Topic(resolve(namespace, DIAGNOSTICS),
+                           "diagnostic_msgs/msg/DiagnosticArray", reliable(10))
+    return t

@@ -1,0 +1,175 @@
+"""The simulator service core: steps a :class:`~rail_dyn.Simulation`, samples its outputs at
+a rate in simulated time and turns them into ROS 2 messages (CDR bytes) for sinks.
+
+Transport-agnostic: the rclpy node, the standalone runner (``rail-dyn run``) and the DDS
+transport all drive this same loop, so they publish and record the same messages. A sink has
+``open(topics)``, ``write(topic, data, stamp_ns)`` and ``close()``. This module may import
+``msg_adapters``; the model modules never do.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Callable, Optional, Sequence
+
+from msg_adapters import messages as mk
+from msg_adapters.topics import DIAGNOSTICS, SLEEPERS, WHEELS, Topic, simulator_topics
+from msg_adapters.typestore import serialize
+
+from .errors import ScenarioError
+from .scenario import Scenario
+from .simulation import Simulation
+
+__all__ = ["SimulatorService", "RunSummary", "sleeper_channel_names"]
+
+
+def sleeper_channel_names(sensors) -> list[str]:
+    """JointState names: one channel per instrumented sleeper and rail seat."""
+    return [f"{s.name}/{side}" for s in sensors for side in ("left", "right")]
+
+
+@dataclass
+class RunSummary:
+    steps: int
+    sim_time_s: float
+    wall_s: float
+    messages: int
+    peak_contact_force_n: list
+    stopped_early: bool
+
+    @property
+    def steps_per_second(self) -> float:
+        return self.steps / self.wall_s if self.wall_s > 0 else math.inf
+
+
+class SimulatorService:
+    """Owns a Simulation and the topic table; ``run`` is the publishing loop.
+
+    Args:
+        scenario: the validated scenario.
+        namespace: topic namespace (relative names resolve under it), default ``rail_dyn``.
+        output_rate_hz: sample rate in simulated time (>= this rate: every floor(1/(rate dt))
+            steps); default 10 kHz, what a wayside detector needs.
+        diagnostics_period_s: simulated time between diagnostics messages.
+    """
+
+    def __init__(self, scenario: Scenario, *, namespace: str = "rail_dyn",
+                 output_rate_hz: float = 10_000.0, diagnostics_period_s: float = 0.01):
+        if not (output_rate_hz > 0 and math.isfinite(output_rate_hz)):
+            raise ScenarioError(f"output_rate_hz: got {output_rate_hz!r}; allowed: > 0")
+        if not (diagnostics_period_s > 0 and math.isfinite(diagnostics_period_s)):
+            raise ScenarioError(f"diagnostics_period_s: got {diagnostics_period_s!r}; "
+                                f"allowed: > 0")
+        self.scenario = scenario
+        self.sim = Simulation(scenario)
+        self.every = max(1, math.floor(1.0 / (output_rate_hz * self.sim.dt)))
+        self.diag_every = max(1, round(diagnostics_period_s / (self.every * self.sim.dt)))
+        self.rail_sensors = [s for s in scenario.sensors if s.kind == "rail"]
+        self.sleeper_sensors = [s for s in scenario.sensors if s.kind == "sleeper"]
+        self.topics = simulator_topics(namespace, [s.name for s in self.rail_sensors],
+                                       self.sleeper_sensors)
+        self.sleeper_names = sleeper_channel_names(self.sleeper_sensors)
+        self._t0 = time.monotonic()
+
+    @property
+    def dt_ns(self) -> int:
+        return self.scenario.dt_ns
+
+    def stamp_ns(self) -> int:
+        """Simulated time of the current step, exact: step counter x dt (ns)."""
+        return self.sim.step_index * self.dt_ns
+
+    def sample_messages(self, sample: dict) -> list[tuple[Topic, bytes]]:
+        """The messages of one output sample."""
+        ns = self.stamp_ns()
+        out = [(self.topics["/clock"], serialize("rosgraph_msgs/msg/Clock", mk.clock(ns)))]
+        for i, w in enumerate(WHEELS):
+            msg = mk.wrench_stamped(ns, f"{w}_contact", sample["contact_force"][i])
+            out.append((self.topics[f"wheels/{w}/contact_force"],
+                        serialize("geometry_msgs/msg/WrenchStamped", msg)))
+        for s in self.rail_sensors:
+            acc = sample[f"sensor.{s.name}.acceleration"]
+            if math.isnan(acc):
+                continue  # sensor not in the window yet: no reading
+            msg = mk.imu_accel(ns, s.name, acc)
+            out.append((self.topics[f"wayside/{s.name}/imu/data_raw"],
+                        serialize("sensor_msgs/msg/Imu", msg)))
+        if self.sleeper_sensors:
+            pos, vel, eff = [], [], []
+            for s in self.sleeper_sensors:
+                for k in (0, 1):  # z up: displacement and velocity negated, force compression +
+                    pos.append(-sample[f"sensor.{s.name}.displacement"][k])
+                    vel.append(-sample[f"sensor.{s.name}.velocity"][k])
+                    eff.append(sample[f"sensor.{s.name}.force"][k])
+            msg = mk.joint_state(ns, "track", self.sleeper_names, pos, vel, eff)
+            out.append((self.topics[SLEEPERS], serialize("sensor_msgs/msg/JointState", msg)))
+        return out
+
+    def diagnostics_message(self) -> tuple[Topic, bytes]:
+        wall = max(1e-9, time.monotonic() - self._t0)
+        sim = self.sim
+        status = {"level": "OK", "name": "rail_dyn: simulator", "message": "stepping",
+                  "hardware_id": self.scenario.name,
+                  "values": {"sim_time_s": f"{sim.t:.9f}", "dt_s": f"{sim.dt:.3e}",
+                             "steps": sim.step_index,
+                             "steps_per_second": f"{sim.step_index / wall:.1f}",
+                             "real_time_factor": f"{sim.t / wall:.4g}",
+                             "speed_kmh": f"{self.scenario.speed_kmh:g}"}}
+        return (self.topics[DIAGNOSTICS],
+                serialize("diagnostic_msgs/msg/DiagnosticArray",
+                          mk.diagnostic_array(self.stamp_ns(), [status])))
+
+    def run(self, sinks: Sequence, *, distance: Optional[float] = None, pace: float = 0.0,
+            progress: Optional[Callable[[float], None]] = None,
+            should_stop: Callable[[], bool] = lambda: False) -> RunSummary:
+        """Step to ``distance`` (default: the scenario's), publishing every output sample to
+        every sink. ``pace`` > 0 holds simulated time to ``pace`` x wall time (1.0 = real
+        time); 0 runs as fast as possible. ``should_stop`` is polled between samples."""
+        if pace < 0 or not math.isfinite(pace):
+            raise ScenarioError(f"pace: got {pace!r}; allowed: >= 0 (0: as fast as possible)")
+        sim = self.sim
+        for s in sinks:
+            s.open(list(self.topics.values()))
+        n_total = int(round((distance or self.scenario.distance_m) / self.scenario.speed
+                            / sim.dt))
+        self._t0 = t0 = time.monotonic()
+        count = 0
+        k = 0
+        stopped = False
+        tick = max(1, (n_total // self.every) // 100)
+        try:
+            while True:
+                for topic, data in self.sample_messages(sim.sample()):
+                    ns = self.stamp_ns()
+                    for s in sinks:
+                        s.write(topic, data, ns)
+                    count += 1
+                if k % self.diag_every == 0:
+                    topic, data = self.diagnostics_message()
+                    for s in sinks:
+                        s.write(topic, data, self.stamp_ns())
+                    count += 1
+                if progress is not None and k % tick == 0:
+                    progress(min(1.0, sim.step_index / max(1, n_total)))
+                k += 1
+                if sim.step_index >= n_total:
+                    break
+                if should_stop():
+                    stopped = True
+                    break
+                sim.step(min(self.every, n_total - sim.step_index))
+                if pace > 0:
+                    ahead = sim.t / pace - (time.monotonic() - t0)
+                    if ahead > 0:
+                        time.sleep(ahead)
+        finally:
+            for s in sinks:
+                s.close()
+        if progress is not None and not stopped:
+            progress(1.0)
+        return RunSummary(steps=sim.step_index, sim_time_s=sim.t,
+                          wall_s=time.monotonic() - t0, messages=count,
+                          peak_contact_force_n=[float(x) for x in sim.peak_force],
+                          stopped_early=stopped)

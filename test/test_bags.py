@@ -1,0 +1,221 @@
+"""Messages and bags without ROS, read back by independent decoders (mcap, mcap-ros2-support,
+rosbags), and bags that survive Ctrl-C, SIGTERM and SIGKILL."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+
+from msg_adapters import messages as mk
+from msg_adapters.bag import BagWriter, mcap_path, read_bag, recover
+from msg_adapters.typestore import TYPES, msgdef, serialize, type_hash
+from rail_dyn import load_scenario
+from rail_dyn.sim_service import SimulatorService
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def decode(typename, raw):
+    """Decode with Foxglove's mcap-ros2-support from the schema text alone."""
+    class Schema:  # the decoder reads only these attributes
+        id, name, encoding, data = 1, typename, "ros2msg", msgdef(typename).encode()
+    return DecoderFactory().decoder_for("cdr", Schema())(raw)
+
+
+def test_cdr_decodes_to_the_same_values_with_an_independent_decoder():
+    w = decode("geometry_msgs/msg/WrenchStamped",
+               serialize("geometry_msgs/msg/WrenchStamped",
+                         mk.wrench_stamped(1_234_567_890_123, "w1_left_contact", 151234.5)))
+    assert (w.header.stamp.sec, w.header.stamp.nanosec) == (1234, 567890123)
+    assert w.header.frame_id == "w1_left_contact" and w.wrench.force.z == 151234.5
+    imu = decode("sensor_msgs/msg/Imu", serialize("sensor_msgs/msg/Imu",
+                                                  mk.imu_accel(5, "rail", 98.1)))
+    assert imu.linear_acceleration.z == -98.1  # z up
+    assert imu.orientation_covariance[0] == -1 and imu.angular_velocity_covariance[0] == -1
+    js = decode("sensor_msgs/msg/JointState", serialize(
+        "sensor_msgs/msg/JointState", mk.joint_state(7, "track", ["a/left", "a/right"],
+                                                     [1e-3, 2e-3], [0.1, 0.2], [5e4, 6e4])))
+    assert list(js.name) == ["a/left", "a/right"] and list(js.effort) == [5e4, 6e4]
+    da = decode("diagnostic_msgs/msg/DiagnosticArray", serialize(
+        "diagnostic_msgs/msg/DiagnosticArray", mk.diagnostic_array(
+            9, [{"level": "WARN", "name": "x", "message": "m", "values": {"k": 1.5}}])))
+    assert da.status[0].level == 1 and da.status[0].values[0].value == "1.5"
+    ck = decode("rosgraph_msgs/msg/Clock", serialize("rosgraph_msgs/msg/Clock", mk.clock(3)))
+    assert ck.clock.nanosec == 3
+
+
+def test_schema_text_is_rosbag2_style_and_hashes_are_rihs01():
+    text = msgdef("sensor_msgs/msg/Imu")
+    assert text.startswith("std_msgs/Header header\n")
+    assert "\n" + "=" * 80 + "\nMSG: std_msgs/Header\n" in text
+    for t in TYPES:
+        assert type_hash(t).startswith("RIHS01_") and len(type_hash(t)) == 7 + 64
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    """An in-process run recorded twice: into a bag and into a list (what was produced)."""
+    class ListSink:
+        def __init__(self):
+            self.items = []
+
+        def open(self, topics):
+            self.topics = topics
+
+        def write(self, topic, data, ns):
+            self.items.append((topic.name, data, ns))
+
+        def close(self):
+            pass
+
+    sc = load_scenario("wayside_wheel_flat", {"distance_m": 0.25})
+    svc = SimulatorService(sc)
+    out = tmp_path_factory.mktemp("bags") / "flat"
+    sink = ListSink()
+    summary = svc.run([BagWriter(out), sink])
+    return out, sink, svc, summary
+
+
+def test_every_produced_message_is_in_the_bag_in_order(recorded):
+    out, sink, svc, summary = recorded
+    got = [(m.topic, m.data, m.log_time_ns) for m in read_bag(out)]
+    assert len(got) == len(sink.items) == summary.messages
+    key = lambda x: (x[2], x[0])  # noqa: E731 - log time, then topic
+    assert sorted(got, key=key) == sorted(sink.items, key=key)
+
+
+def test_stamps_are_exact_step_times(recorded):
+    out, _, svc, _ = recorded
+    step_ns = svc.every * svc.dt_ns
+    stamps = sorted({m.log_time_ns for m in read_bag(out, topics=["/clock"])})
+    assert stamps[0] == 0 and all(s % step_ns == 0 or s == stamps[-1] for s in stamps)
+    assert np.all(np.diff(stamps) > 0)
+    # at least 10 kHz of samples for the detector's inputs
+    assert 1e9 / step_ns >= 10_000
+
+
+def test_mcap_file_profile_schemas_channels_summary(recorded):
+    out, _, svc, _ = recorded
+    with open(mcap_path(out), "rb") as f:
+        r = make_reader(f)
+        header = r.get_header()
+        summary = r.get_summary()
+    assert header.profile == "ros2"
+    assert summary is not None and summary.statistics.message_count > 0
+    for ch in summary.channels.values():
+        sch = summary.schemas[ch.schema_id]
+        assert ch.message_encoding == "cdr" and sch.encoding == "ros2msg"
+        assert sch.data.decode() == msgdef(sch.name)
+        assert ch.metadata["topic_type_hash"] == type_hash(sch.name)
+        qos = yaml.safe_load(ch.metadata["offered_qos_profiles"])
+        assert qos[0]["reliability"] in ("reliable", "best_effort")
+    names = {ch.topic for ch in summary.channels.values()}
+    assert {"/clock", "/rail_dyn/wheels/w1_left/contact_force", "/rail_dyn/wayside/sleepers",
+            "/rail_dyn/wayside/rail_left_2p1/imu/data_raw", "/rail_dyn/diagnostics"} <= names
+    clock = next(c for c in summary.channels.values() if c.topic == "/clock")
+    assert yaml.safe_load(clock.metadata["offered_qos_profiles"])[0]["reliability"] == \
+        "best_effort"
+
+
+def test_metadata_yaml_field_by_field(recorded):
+    out, _, _, summary = recorded
+    info = yaml.safe_load((out / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert info["version"] == 9 and info["storage_identifier"] == "mcap"
+    assert info["ros_distro"] == "jazzy"
+    assert info["relative_file_paths"] == [mcap_path(out).name]
+    assert info["message_count"] == summary.messages == info["files"][0]["message_count"]
+    msgs = list(read_bag(out))
+    assert info["starting_time"]["nanoseconds_since_epoch"] == msgs[0].log_time_ns
+    assert info["duration"]["nanoseconds"] == msgs[-1].log_time_ns - msgs[0].log_time_ns
+    keys = {"history", "depth", "reliability", "durability", "deadline", "lifespan",
+            "liveliness", "liveliness_lease_duration", "avoid_ros_namespace_conventions"}
+    for entry in info["topics_with_message_count"]:
+        tm = entry["topic_metadata"]
+        assert tm["serialization_format"] == "cdr"
+        assert tm["type_description_hash"] == type_hash(tm["type"])
+        assert set(tm["offered_qos_profiles"][0]) == keys
+        assert entry["message_count"] == sum(1 for m in msgs if m.topic == tm["name"])
+
+
+def test_rosbags_reads_the_bag(recorded):
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+    out, _, _, summary = recorded
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    with Reader(out) as r:
+        assert r.message_count == summary.messages
+        for conn, _, raw in r.messages():
+            ts.deserialize_cdr(raw, conn.msgtype)
+
+
+def test_bag_refuses_to_overwrite(tmp_path):
+    (tmp_path / "b").mkdir()
+    with pytest.raises(Exception, match="exists"):
+        BagWriter(tmp_path / "b")
+
+
+def _start_run(out, distance="6.0"):
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    return subprocess.Popen([sys.executable, "-m", "rail_dyn.cli", "run", "wayside_wheel_flat",
+                             "--set", f"distance_m={distance}", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, cwd=ROOT)
+
+
+def _wait_for_bytes(path, n, timeout=120):
+    t0 = time.time()
+    while time.time() - t0 < timeout:
+        if path.exists() and path.stat().st_size > n:
+            return
+        time.sleep(0.2)
+    raise AssertionError(f"{path} did not grow past {n} bytes")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_interrupted_run_leaves_a_complete_bag(tmp_path, sig):
+    out = tmp_path / "bag"
+    p = _start_run(out)
+    _wait_for_bytes(mcap_path(out), 600_000)
+    p.send_signal(sig)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 130, err
+    with open(mcap_path(out), "rb") as f:
+        assert make_reader(f).get_summary() is not None
+    info = yaml.safe_load((out / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert info["message_count"] == sum(1 for _ in read_bag(out)) > 0
+
+
+@pytest.mark.slow
+def test_killed_run_is_readable_and_recoverable(tmp_path):
+    out = tmp_path / "bag"
+    p = _start_run(out)
+    _wait_for_bytes(mcap_path(out), 600_000)
+    p.send_signal(signal.SIGKILL)
+    p.wait(timeout=30)
+    partial = list(read_bag(out, complete=False))
+    assert len(partial) > 1000
+    for m in partial[:50] + partial[-50:]:
+        decode(m.type, m.data)  # every message of the complete chunks decodes
+    n = recover(out)
+    assert n == len(partial)
+    with open(mcap_path(out), "rb") as f:
+        assert make_reader(f).get_summary().statistics.message_count == n
+    info = yaml.safe_load((out / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert info["message_count"] == n
+
+
+def test_model_never_imports_ros_or_adapters():
+    allowed = {"sim_service.py", "cli.py"}
+    for p in (ROOT / "rail_dyn").rglob("*.py"):
+        if p.name in allowed:
+            continue
+        text = p.read_text()
+        assert "msg_adapters" not in text and "rclpy" not in text, p
