@@ -7,10 +7,11 @@ from pathlib import Path
 import numpy as np
 
 from .bag import read_bag
-from .topics import SLEEPERS, WHEELS
+from .topics import CRIBS, SLEEPERS, WHEELS
 from .typestore import deserialize
 
-__all__ = ["seat_forces", "contact_forces", "namespace_of"]
+__all__ = ["seat_forces", "crib_loads", "contact_forces", "namespace_of", "joint_efforts",
+           "imu_accel_down"]
 
 
 def _t(stamp) -> float:
@@ -27,15 +28,24 @@ def namespace_of(bag_dir: str | Path) -> str:
 
 def seat_forces(bag_dir: str | Path, namespace: str | None = None):
     """(t (n,), effort (n, channels) N, names) from ``<ns>/wayside/sleepers``."""
+    return joint_efforts(bag_dir, SLEEPERS, namespace)
+
+
+def crib_loads(bag_dir: str | Path, namespace: str | None = None):
+    """(t (n,), load (n, cribs) N, names) from ``<ns>/wayside/cribs``."""
+    return joint_efforts(bag_dir, CRIBS, namespace)
+
+
+def joint_efforts(bag_dir, relative: str, namespace: str | None = None):
     ns = namespace if namespace is not None else namespace_of(bag_dir)
     t, rows, names = [], [], None
-    for m in read_bag(bag_dir, topics=[f"{ns}/{SLEEPERS}"]):
+    for m in read_bag(bag_dir, topics=[f"{ns}/{relative}"]):
         js = deserialize("sensor_msgs/msg/JointState", m.data)
         names = list(js.name)
         t.append(_t(js.header.stamp))
         rows.append(np.asarray(js.effort, dtype=float))
     if names is None:
-        raise ValueError(f"{bag_dir}: no {ns}/{SLEEPERS} messages (no instrumented sleepers)")
+        raise ValueError(f"{bag_dir}: no {ns}/{relative} messages (no such sensors)")
     return np.array(t), np.array(rows), names
 
 
@@ -52,3 +62,24 @@ def contact_forces(bag_dir: str | Path, namespace: str | None = None):
         cols[i] = (np.array(ts), np.array(fs))
     t = cols[0][0]
     return t, np.stack([cols[i][1] for i in range(4)], 1)
+
+
+def imu_accel_down(bag_dir: str | Path, sensor_names, namespace: str | None = None):
+    """(t (n,), accel (n, sensors) m/s^2, positive down) of ``wayside/<name>/imu/data_raw``
+    on a common time base (NaN where a sensor had no reading)."""
+    ns = namespace if namespace is not None else namespace_of(bag_dir)
+    series = {}
+    for name in sensor_names:
+        d = {}
+        for m in read_bag(bag_dir, topics=[f"{ns}/wayside/{name}/imu/data_raw"]):
+            msg = deserialize("sensor_msgs/msg/Imu", m.data)
+            d[msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec] = \
+                -msg.linear_acceleration.z
+        series[name] = d
+    stamps = sorted(set().union(*[set(d) for d in series.values()])) if series else []
+    out = np.full((len(stamps), len(sensor_names)), np.nan)
+    index = {s: i for i, s in enumerate(stamps)}
+    for j, name in enumerate(sensor_names):
+        for s, v in series[name].items():
+            out[index[s], j] = v
+    return np.array(stamps) * 1e-9, out

@@ -7,11 +7,12 @@ from dataclasses import dataclass
 from .qos import CLOCK_QOS, Qos, reliable
 
 __all__ = ["Topic", "simulator_topics", "resolve", "WHEELS", "IMPACTS", "DIAGNOSTICS",
-           "SLEEPERS"]
+           "SLEEPERS", "CRIBS", "impacts_topic"]
 
 WHEELS = ("w1_left", "w1_right", "w2_left", "w2_right")
 DIAGNOSTICS = "diagnostics"
 SLEEPERS = "wayside/sleepers"
+CRIBS = "wayside/cribs"
 IMPACTS = "wayside/impacts"
 #: deep enough for every sample of a long burst (the node publishes blocks without waiting)
 INPUT_DEPTH = 1000
@@ -29,19 +30,29 @@ def resolve(namespace: str, relative: str) -> str:
     return f"{ns}/{relative}"
 
 
-def simulator_topics(namespace: str, rail_sensors, sleeper_sensors) -> dict[str, Topic]:
+def impacts_topic(namespace: str) -> Topic:
+    return Topic(resolve(namespace, IMPACTS), "diagnostic_msgs/msg/DiagnosticArray",
+                 Qos(reliability="reliable", durability="transient_local", depth=100))
+
+
+def simulator_topics(namespace: str, rail_sensors, sleeper_sensors, crib_sensors=()
+                     ) -> dict[str, Topic]:
     """Key -> Topic for the simulator's outputs; keys are the relative names."""
     t = {"/clock": Topic("/clock", "rosgraph_msgs/msg/Clock", CLOCK_QOS)}
     for w in WHEELS:
         rel = f"wheels/{w}/contact_force"
         t[rel] = Topic(resolve(namespace, rel), "geometry_msgs/msg/WrenchStamped",
                        reliable(INPUT_DEPTH))
-    for s in rail_sensors:
+    for s in list(rail_sensors) + [c.name for c in crib_sensors]:
         rel = f"wayside/{s}/imu/data_raw"
         t[rel] = Topic(resolve(namespace, rel), "sensor_msgs/msg/Imu", reliable(INPUT_DEPTH))
     if sleeper_sensors:
         t[SLEEPERS] = Topic(resolve(namespace, SLEEPERS), "sensor_msgs/msg/JointState",
                             reliable(INPUT_DEPTH))
-    t[DIAGNOSTICS] = Topic(resolve(namespace, DIAGNOSTICS),
+    if crib_sensors:
+        t[CRIBS] = Topic(resolve(namespace, CRIBS), "sensor_msgs/msg/JointState",
+                         reliable(INPUT_DEPTH))
+    # /diagnostics is absolute: the ROS convention diagnostic_aggregator listens to
+    t[DIAGNOSTICS] = Topic("/diagnostics",
                            "diagnostic_msgs/msg/DiagnosticArray", reliable(10))
     return t

@@ -107,6 +107,38 @@ def cmd_run(args) -> int:
     return 0
 
 
+def cmd_detect(args) -> int:
+    import json
+
+    from .impact_detector import DetectorParams
+    from .schema import build
+    from .wayside_replay import replay, score
+    params = build(DetectorParams, parse_sets(args.set), "detector")
+    passages, det = replay(args.bag, params)
+    try:
+        rows = score(args.bag, passages, det)
+    except (ValueError, KeyError):
+        rows = score_free(passages)
+    if args.json:
+        print(json.dumps({"bag": str(args.bag), "passages": rows}, indent=2))
+        return 0
+    print(f"{args.bag}: {len(rows)} wheel passages over {len(det.names)} crib circuits")
+    print(f"  {'wheel':7s} {'side':5s} {'level':5s} {'peak kN':>8s} {'nominal':>8s} "
+          f"{'ratio':>6s} {'km/h':>6s} {'true peak':>10s} {'error':>7s}")
+    for r in rows:
+        tail = (f" {r['true_peak_kn']:10.1f} {r['error_pct']:+6.1f}%" if "true_peak_kn" in r
+                else "")
+        print(f"  {r['wheel']:7s} {r['side']:5s} {r['level']:5s} {r['peak_kn']:8.1f} "
+              f"{r['nominal_kn']:8.1f} {r['impact_ratio']:6.2f} {r['speed_kmh']:6.1f}{tail}")
+    return 0
+
+
+def score_free(passages) -> list[dict]:
+    return [{"wheel": w.wheel, "side": w.side, "level": w.level, "peak_kn": w.peak_n / 1e3,
+             "nominal_kn": w.nominal_n / 1e3, "impact_ratio": w.impact_ratio,
+             "speed_kmh": w.speed_kmh, "time_s": w.time_s} for w in passages]
+
+
 def cmd_recover(args) -> int:
     from msg_adapters.bag import recover
     n = recover(args.bag)
@@ -150,6 +182,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="real-time pacing factor (0: as fast as possible)")
     s.add_argument("--progress", action="store_true", help="progress bar even when not a tty")
     s.set_defaults(func=cmd_run)
+    s = sub.add_parser("detect", help="wayside impact detector on a recorded bag")
+    s.add_argument("bag", metavar="BAG_DIR")
+    s.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="detector parameter (warn_n, error_n, ratio_warn, presence_n, ...)")
+    s.add_argument("--json", action="store_true", help="JSON report")
+    s.set_defaults(func=cmd_detect)
     s = sub.add_parser("recover", help="rewrite a bag whose writer was killed (SIGKILL)")
     s.add_argument("bag", metavar="BAG_DIR")
     s.set_defaults(func=cmd_recover)

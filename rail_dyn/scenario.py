@@ -49,12 +49,17 @@ class Sensor:
 
     name: str = param(doc="sensor name (used in outputs and topic names)")
     kind: str = param(doc="'rail': displacement and acceleration of a rail at a chainage; "
-                      "'sleeper': rail-seat displacements and forces of a sleeper",
-                      choices=("rail", "sleeper"))
-    rail: str = param("left", choices=RAIL_NAMES, doc="rail of a 'rail' sensor")
+                      "'sleeper': rail-seat displacements and forces of a sleeper; 'crib': a "
+                      "crib shear circuit on one rail between sleeper_index and the next "
+                      "sleeper: the vertical load on the rail between its two gauge sections "
+                      "(one rail element from each sleeper) and the rail acceleration at the "
+                      "crib's centre (an accelerometer in the crib)",
+                      choices=("rail", "sleeper", "crib"))
+    rail: str = param("left", choices=RAIL_NAMES, doc="rail of a 'rail' or 'crib' sensor")
     chainage_m: float = param(0.0, unit="m", doc="chainage of a 'rail' sensor")
     sleeper_index: int = param(0, unit="-", doc="ground index of a 'sleeper' sensor's sleeper "
-                               "(sleeper k lies at chainage k x spacing)")
+                               "(sleeper k lies at chainage k x spacing); a 'crib' lies "
+                               "between this sleeper and the next")
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from typing import Callable, Optional, Sequence
 
 from msg_adapters import messages as mk
-from msg_adapters.topics import DIAGNOSTICS, SLEEPERS, WHEELS, Topic, simulator_topics
+from msg_adapters.topics import CRIBS, DIAGNOSTICS, SLEEPERS, WHEELS, Topic, simulator_topics
 from msg_adapters.typestore import serialize
 
 from .errors import ScenarioError
@@ -68,8 +68,9 @@ class SimulatorService:
         self.diag_every = max(1, round(diagnostics_period_s / (self.every * self.sim.dt)))
         self.rail_sensors = [s for s in scenario.sensors if s.kind == "rail"]
         self.sleeper_sensors = [s for s in scenario.sensors if s.kind == "sleeper"]
+        self.crib_sensors = [s for s in scenario.sensors if s.kind == "crib"]
         self.topics = simulator_topics(namespace, [s.name for s in self.rail_sensors],
-                                       self.sleeper_sensors)
+                                       self.sleeper_sensors, self.crib_sensors)
         self.sleeper_names = sleeper_channel_names(self.sleeper_sensors)
         self._t0 = time.monotonic()
 
@@ -89,7 +90,7 @@ class SimulatorService:
             msg = mk.wrench_stamped(ns, f"{w}_contact", sample["contact_force"][i])
             out.append((self.topics[f"wheels/{w}/contact_force"],
                         serialize("geometry_msgs/msg/WrenchStamped", msg)))
-        for s in self.rail_sensors:
+        for s in self.rail_sensors + self.crib_sensors:
             acc = sample[f"sensor.{s.name}.acceleration"]
             if math.isnan(acc):
                 continue  # sensor not in the window yet: no reading
@@ -105,6 +106,10 @@ class SimulatorService:
                     eff.append(sample[f"sensor.{s.name}.force"][k])
             msg = mk.joint_state(ns, "track", self.sleeper_names, pos, vel, eff)
             out.append((self.topics[SLEEPERS], serialize("sensor_msgs/msg/JointState", msg)))
+        if self.crib_sensors:  # effort: load on the rail between the crib's gauges, N
+            eff = [sample[f"sensor.{s.name}.force"] for s in self.crib_sensors]
+            msg = mk.joint_state(ns, "track", [s.name for s in self.crib_sensors], [], [], eff)
+            out.append((self.topics[CRIBS], serialize("sensor_msgs/msg/JointState", msg)))
         return out
 
     def diagnostics_message(self) -> tuple[Topic, bytes]:

@@ -169,6 +169,24 @@ class Simulation:
                 else:
                     out[f"sensor.{s.name}.displacement"] = float(p[1] @ self.u[p[0]])
                     out[f"sensor.{s.name}.acceleration"] = float(p[1] @ self.a[p[0]])
+        for s in self.scenario.sensors:
+            if s.kind != "crib":
+                continue
+            key = ("crib", s.name, self.j0)
+            hit = self._sensor_cache.get(key)
+            if hit is None:
+                rail = 0 if s.rail == "left" else 1
+                x_c = (s.sleeper_index + 0.5) * sysm.spacing
+                hit = (sysm.crib_operator(s.sleeper_index, rail, self.j0),
+                       sysm.rail_point(x_c, rail, self.j0))
+                self._sensor_cache[key] = hit
+            op, pt = hit
+            if op is None or pt is None:
+                out[f"sensor.{s.name}.force"] = out[f"sensor.{s.name}.acceleration"] = math.nan
+            else:  # load between the gauges; rail acceleration at the crib centre
+                out[f"sensor.{s.name}.force"] = float(op[0] @ self.u + op[1] @ self.v
+                                                      + op[2] @ self.a)
+                out[f"sensor.{s.name}.acceleration"] = float(pt[1] @ self.a[pt[0]])
         for s in sleeper_sensors:
             k = s.sleeper_index - self.j0
             if 0 <= k < n_u:

@@ -89,6 +89,37 @@ class CoupledSystem:
         a, _ = alpha(np.array([2 * (loc - e) - 1]), self.h)
         return self.elem_dofs[rail, e], a[:, 0]
 
+    def crib_operator(self, sleeper_index: int, rail: int, j0: int):
+        """Rows (g_K, g_C, g_M) with crib load L = g_K u + g_C v + g_M a, or None outside.
+
+        A crib shear circuit reads the difference of the rail's vertical shear at two gauge
+        sections, i.e. the load on the rail between them. Here the sections are the rail nodes
+        one element from each sleeper (the crib free of pads: pad length <= 2h), and L is the
+        resultant of what the rest of the track applies to that segment: the u-rows of the
+        segment's nodes of (K u + C v + M a) less the segment's own rail inertia. A wheel load
+        inside the segment reads fully, one in the adjacent elements partly.
+        """
+        u = sleeper_index - j0
+        if not 0 <= u < self.n_units - 1:
+            return None
+        lay = self.layout
+        nodes = [4 * u + 3, 4 * u + 4, 4 * u + 5]
+        ones = np.zeros(lay.n_dof)
+        ones[lay.rail[rail, nodes, 0]] = 1.0
+        tm = self.track
+        seg = np.zeros(lay.n_dof)
+        seg_dofs = np.concatenate([lay.rail[rail, n] for n in nodes])
+        seg[seg_dofs] = 1.0
+        # mass of the two segment elements, to exclude the segment's own inertia
+        from .elements.timoshenko_rail import mass as rail_mass
+        r = self.scenario.track.rail
+        me = rail_mass(self.h, r.density_kg_per_m3, r.area_m2, r.second_moment_m4)
+        g_m = ones @ tm.M
+        for e in (nodes[0], nodes[1]):
+            dofs = lay.element_dofs(rail, e)
+            g_m[dofs] -= ones[dofs] @ me
+        return ones @ tm.K, ones @ tm.C, g_m
+
     def contact_at(self, travel, u_vehicle, u_track, j0):
         x = self.wheel_x(travel)
         theta = np.full(4, travel / self.scenario.vehicle.wheel_radius_m)

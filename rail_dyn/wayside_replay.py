@@ -1,0 +1,60 @@
+"""Offline replay of the wayside impact detector on a bag (``rail-dyn detect``), scored
+against the simulator's own truth (its contact-force topics) where the bag has them.
+
+May import ``msg_adapters`` (bag reading); the detector core (``impact_detector``) does not.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from msg_adapters.replay import contact_forces, crib_loads, imu_accel_down
+
+from .impact_detector import DetectorParams, StreamingDetector, WheelPassage
+from .params import WHEEL_NAMES
+
+__all__ = ["replay", "score"]
+
+
+def replay(bag_dir: str | Path, params: Optional[DetectorParams] = None,
+           namespace: Optional[str] = None) -> tuple[list[WheelPassage], StreamingDetector]:
+    t, loads, names = crib_loads(bag_dir, namespace)
+    ta, acc = imu_accel_down(bag_dir, names, namespace)
+    aligned = np.full_like(loads, np.nan)
+    if ta.size:
+        idx = np.searchsorted(ta, t)
+        ok = (idx < ta.size) & (np.abs(ta[np.minimum(idx, ta.size - 1)] - t) < 1e-9)
+        aligned[ok] = acc[idx[ok]]
+    det = StreamingDetector(names, params)
+    out = []
+    for i in range(t.size):
+        out += det.feed(float(t[i]), loads[i], aligned[i])
+    out += det.flush()
+    return sorted(out, key=lambda w: (w.wheel, w.side)), det
+
+
+def score(bag_dir: str | Path, passages: list[WheelPassage], det: StreamingDetector,
+          namespace: Optional[str] = None) -> list[dict]:
+    """Per passage: the true peak contact force of that wheel while it was in the zone."""
+    tt, truth = contact_forces(bag_dir, namespace)
+    rows = []
+    t_load = np.array(det._t)
+    loads = np.array(det._load)
+    for w in passages:
+        name = f"w{w.wheel.split('_')[1]}_{w.side}"
+        row = {"wheel": w.wheel, "side": w.side, "level": w.level,
+               "peak_kn": w.peak_n / 1e3, "nominal_kn": w.nominal_n / 1e3,
+               "impact_ratio": w.impact_ratio, "speed_kmh": w.speed_kmh, "time_s": w.time_s}
+        if name in WHEEL_NAMES:
+            col = WHEEL_NAMES.index(name)
+            side_cols = [i for i, n in enumerate(det.names) if n.endswith(w.side)]
+            inside = np.nan_to_num(loads[:, side_cols], nan=0.0).max(1) > det.params.presence_n
+            span = t_load[inside]
+            m = (tt >= span.min() - 0.02) & (tt <= span.max() + 0.02) if span.size else tt > 0
+            row["true_peak_kn"] = float(truth[m, col].max()) / 1e3
+            row["error_pct"] = (row["peak_kn"] / row["true_peak_kn"] - 1) * 100
+        rows.append(row)
+    return rows
