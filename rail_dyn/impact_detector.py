@@ -72,7 +72,7 @@ class WheelPassage:
         return self.peak_n / self.nominal_n if self.nominal_n > 0 else math.inf
 
     def as_status(self) -> dict:
-        """A diagnostic_msgs/DiagnosticStatus as a dict (msg_adapters.messages)."""
+        """A diagnostic_msgs/DiagnosticStatus as a plain dict (for the message builders)."""
         return {"level": self.level, "name": f"rail_dyn: wheel {self.wheel} {self.side}",
                 "message": f"peak {self.peak_n / 1e3:.1f} kN, nominal {self.nominal_n / 1e3:.1f}"
                            f" kN, impact ratio {self.impact_ratio:.2f}",

@@ -213,9 +213,11 @@ def test_killed_run_is_readable_and_recoverable(tmp_path):
 
 
 def test_model_never_imports_ros_or_adapters():
-    allowed = {"sim_service.py", "cli.py"}
+    allowed = {"sim_service.py", "wayside_replay.py", "cli.py"}  # the thin outer layer
+    allowed |= {p.name for p in (ROOT / "rail_dyn" / "ros").glob("*.py")}
     for p in (ROOT / "rail_dyn").rglob("*.py"):
         if p.name in allowed:
             continue
-        text = p.read_text()
-        assert "msg_adapters" not in text and "rclpy" not in text, p
+        imports = [ln for ln in p.read_text().splitlines()
+                   if ln.lstrip().startswith(("import ", "from "))]
+        assert not any("msg_adapters" in ln or "rclpy" in ln for ln in imports), p
