@@ -5,7 +5,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 OUT ?= out
 
-.PHONY: demo test test-fast validation params clean
+.PHONY: demo test test-fast validation params clean example-bag
 
 $(VENV)/.installed: setup.py
 	$(PYTHON) -m venv $(VENV)
@@ -13,8 +13,18 @@ $(VENV)/.installed: setup.py
 	$(PY) -m pip install --quiet -e '.[test,plots]'
 	touch $@
 
+# The main job, no ROS needed: the paper's flat over a wayside zone -> MCAP bag -> detector
+# report -> PNG plots (and the paper-style plots of the flat run itself).
 demo: $(VENV)/.installed
-	$(VENV)/bin/rail-dyn simulate paper_wheel_flat --plots $(OUT)/paper_wheel_flat
+	rm -rf $(OUT)/wayside_wheel_flat_bag
+	$(VENV)/bin/rail-dyn run wayside_wheel_flat --out $(OUT)/wayside_wheel_flat_bag
+	$(VENV)/bin/rail-dyn detect $(OUT)/wayside_wheel_flat_bag --plots $(OUT)/plots
+	$(VENV)/bin/rail-dyn simulate paper_wheel_flat --plots $(OUT)/plots
+
+# The example bag in bags/ (a test regenerates it and compares every message)
+example-bag: $(VENV)/.installed
+	rm -rf bags/wayside_wheel_flat
+	$(VENV)/bin/rail-dyn run wayside_wheel_flat --out bags/wayside_wheel_flat
 
 test: $(VENV)/.installed
 	$(PY) -m pytest -q -ra

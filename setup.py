@@ -15,6 +15,7 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", glob("config/*.yaml")),
+        ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
     ],
     python_requires=">=3.11",
     install_requires=["numpy>=1.26", "scipy>=1.11", "pyyaml>=6.0", "mcap>=1.1",
@@ -32,6 +33,8 @@ setup(
     entry_points={
         "console_scripts": [
             "rail-dyn = rail_dyn.cli:main",
+            "simulator = rail_dyn.ros.simulator_node:main",
+            "impact_detector = rail_dyn.ros.detector_node:main",
         ],
     },
 )

@@ -1,4 +1,5 @@
-"""Command line: ``rail-dyn simulate | scenarios | params``. A thin layer over the API."""
+"""Command line: ``rail-dyn simulate | run | detect | recover | scenarios | params``.
+A thin layer over the API and the service cores."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 from . import Simulation, builtin_scenarios, load_scenario
@@ -130,6 +132,16 @@ def cmd_detect(args) -> int:
                 else "")
         print(f"  {r['wheel']:7s} {r['side']:5s} {r['level']:5s} {r['peak_kn']:8.1f} "
               f"{r['nominal_kn']:8.1f} {r['impact_ratio']:6.2f} {r['speed_kmh']:6.1f}{tail}")
+    if args.plots:
+        from msg_adapters.replay import contact_forces
+
+        from .plots import plot_wayside
+        out = Path(args.plots)
+        out.mkdir(parents=True, exist_ok=True)
+        tt, truth = contact_forces(args.bag)
+        p = plot_wayside(np.array(det._t), np.array(det._load), det.names, passages, tt,
+                         truth, out / "wayside_detector.png", params.warn_n)
+        print(f"  wrote {p}")
     return 0
 
 
@@ -187,6 +199,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="detector parameter (warn_n, error_n, ratio_warn, presence_n, ...)")
     s.add_argument("--json", action="store_true", help="JSON report")
+    s.add_argument("--plots", metavar="DIR", help="write a PNG of the detector's view")
     s.set_defaults(func=cmd_detect)
     s = sub.add_parser("recover", help="rewrite a bag whose writer was killed (SIGKILL)")
     s.add_argument("bag", metavar="BAG_DIR")

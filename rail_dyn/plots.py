@@ -99,3 +99,35 @@ def plot_all(r: Result, outdir: Path, sleeper: int | None = None) -> list[Path]:
             sleeper = int(round(r.travel[i] / 0.6069))
         paths.append(plot_sleeper_response(r, outdir / f"sleeper_{sleeper}.png", sleeper))
     return paths
+
+
+def plot_wayside(t, crib_load, names, passages, truth_t, truth, path: Path,
+                 warn_n: float) -> Path:
+    """Crib-circuit loads per rail with the detector's per-wheel peaks, over the true contact
+    forces (the simulator's own)."""
+    plt = _plt()
+    fig, axes = plt.subplots(2, 1, figsize=(9, 7), sharex=True)
+    for ax, side, cols in ((axes[0], "left", (0, 2)), (axes[1], "right", (1, 3))):
+        for c in cols:
+            ax.plot(truth_t, truth[:, c] / 1e3, color="0.75", lw=0.8)
+        for j, n in enumerate(names):
+            if n.endswith(side):
+                ax.plot(t, crib_load[:, j] / 1e3, lw=0.8, label=n)
+        for w in passages:
+            if w.side == side:
+                color = {"OK": "green", "WARN": "orange", "ERROR": "red"}[w.level]
+                ax.plot(w.time_s, w.peak_n / 1e3, "o", color=color, ms=8)
+                ax.annotate(f"{w.wheel} {w.level}\n{w.peak_n / 1e3:.0f} kN",
+                            (w.time_s, w.peak_n / 1e3), fontsize=8, xytext=(5, 5),
+                            textcoords="offset points")
+        ax.axhline(warn_n / 1e3, color="orange", lw=0.7, ls="--")
+        ax.set_ylabel(f"{side} rail: load kN")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=6, ncol=3, loc="upper left")
+    axes[0].set_title("Wayside detector: crib-circuit loads (colour), true contact forces (grey),"
+                      " detected peaks (dots), WARN level (dashed)", fontsize=9)
+    axes[1].set_xlabel("simulated time (s)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

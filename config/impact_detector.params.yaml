@@ -1,0 +1,13 @@
+# ros2 run rail_dyn impact_detector --ros-args --params-file config/impact_detector.params.yaml -p use_sim_time:=true
+rail_dyn:
+  impact_detector:
+    ros__parameters:
+      simulator_namespace: "/rail_dyn"
+      warn_n: 289132.4     # 65 kips, AAR owner notification
+      error_n: 400340.0    # 90 kips, condemnable (AAR, FRA SA 2023-04)
+      ratio_warn: 3.0
+      presence_n: 30000.0
+      gain: 1.0
+      segment_mass_kg: 20.5
+      merge_gap_s: 0.01
+      min_pulse_s: 0.0025

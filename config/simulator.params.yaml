@@ -1,0 +1,13 @@
+# ros2 run rail_dyn simulator --ros-args --params-file config/simulator.params.yaml
+# Any scenario field by its dotted name; floats with a decimal point, strings quoted.
+rail_dyn:
+  rail_dyn_simulator:
+    ros__parameters:
+      scenario: "wayside_wheel_flat"
+      output_rate_hz: 10000.0
+      pace: 0.0
+      record_bag: ""
+      speed_kmh: 100.0
+      track:
+        ballast:
+          reading: "per_rail_seat"

@@ -1,0 +1,94 @@
+"""ROS parameters of the simulator node, derived from the scenario schema (no rclpy here).
+
+Every scalar scenario field is a parameter named by its dotted key (``speed_kmh``,
+``track.ballast.reading``) with the scenario's value as default, its unit and doc as the
+description and its bounds as the range; ``defects`` and ``sensors`` are YAML strings.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+from dataclasses import dataclass
+from typing import Any, Optional
+
+import yaml
+
+from ..scenario import Scenario
+from ..schema import to_mapping
+
+__all__ = ["ParamSpec", "scenario_params", "overrides_from", "NODE_PARAMS"]
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    name: str
+    default: Any
+    type: str                   # "double", "integer", "bool", "string"
+    description: str
+    lower: Optional[float] = None
+    upper: Optional[float] = None
+    choices: Optional[tuple] = None
+
+
+#: node-level parameters (not scenario fields)
+NODE_PARAMS = (
+    ParamSpec("scenario", "paper_wheel_flat", "string", "built-in scenario name or YAML path"),
+    ParamSpec("output_rate_hz", 10000.0, "double", "output sample rate in simulated time, Hz",
+              lower=1.0, upper=1e7),
+    ParamSpec("pace", 0.0, "double", "real-time pacing factor; 0 = as fast as possible",
+              lower=0.0, upper=100.0),
+    ParamSpec("record_bag", "", "string", "bag directory to record to; empty: no bag"),
+)
+
+
+def _kind(tp) -> str:
+    origin = typing.get_args(tp)
+    if type(None) in origin:
+        tp = [a for a in origin if a is not type(None)][0]
+    return {float: "double", int: "integer", bool: "bool", str: "string"}[tp]
+
+
+def _walk(cls, obj, prefix=""):
+    hints = typing.get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        name = prefix + f.name
+        tp = hints[f.name]
+        if f.name in ("defects", "sensors"):
+            yield ParamSpec(name, yaml.safe_dump(to_mapping(getattr(obj, f.name)),
+                                                 default_flow_style=True).strip(),
+                            "string", f"{f.metadata.get('doc', '')} (YAML list)")
+            continue
+        if dataclasses.is_dataclass(tp):
+            yield from _walk(tp, getattr(obj, f.name), name + ".")
+            continue
+        m = f.metadata
+        value = getattr(obj, f.name)
+        kind = _kind(tp)
+        if value is None:  # optional: ROS parameters have no null; 0 / "" means "default"
+            value = 0.0 if kind == "double" else ""
+        lower = m.get("gt") if m.get("gt") is not None else m.get("ge")
+        upper = m.get("lt") if m.get("lt") is not None else m.get("le")
+        desc = "; ".join(x for x in (m.get("unit"), m.get("doc"), m.get("source")) if x)
+        yield ParamSpec(name, value, kind, desc, lower, upper, m.get("choices"))
+
+
+def scenario_params(scenario: Scenario) -> list[ParamSpec]:
+    """One ParamSpec per scenario field, defaults from ``scenario``."""
+    return list(_walk(Scenario, scenario))
+
+
+def overrides_from(values: dict, scenario: Scenario) -> dict:
+    """Parameter values -> load_scenario overrides (only what differs from the scenario)."""
+    base = {p.name: p.default for p in scenario_params(scenario)}
+    out = {}
+    for name, value in values.items():
+        if name not in base or value == base[name]:
+            continue
+        if name in ("defects", "sensors"):
+            value = yaml.safe_load(value) or []
+        elif name in ("dt_s", "contact.half_window_m", "track.end_damping_n_s_per_m",
+                      "output.rate_hz") and value in (0, 0.0, ""):
+            value = None
+        out[name] = value
+    return out
