@@ -20,7 +20,10 @@ def test_default_dt_rule():
     sc = load_scenario("paper_steady_state", {"speed_kmh": 160.0})
     assert sc.dt == pytest.approx(3.375e-6)
     assert load_scenario("paper_steady_state", {"speed_kmh": 54.0}).dt == pytest.approx(1e-5)
-    assert load_scenario("paper_steady_state", {"dt_s": 2e-6}).dt == 2e-6
+    sc = load_scenario("paper_steady_state", {"dt_s": 2e-6})
+    assert sc.dt == pytest.approx(2e-6, rel=1e-12) and sc.dt_ns == 2000
+    # rounded to whole nanoseconds, so that stamps = step x dt are exact
+    assert load_scenario("paper_steady_state", {"speed_kmh": 70.0}).dt_ns == 7714
 
 
 def test_overrides_reach_nested_fields_and_list_items():

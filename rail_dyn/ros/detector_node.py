@@ -65,7 +65,7 @@ class DetectorNode(Node):
         data = serialize("diagnostic_msgs/msg/DiagnosticArray",
                          mk.diagnostic_array(ns, [w.as_status()]))
         self.pub.publish(data)
-        log = self.get_logger().warn if w.level != "OK" else self.get_logger().info
+        log = self.get_logger().warning if w.level != "OK" else self.get_logger().info
         log(f"{w.wheel} {w.side}: {w.level}, peak {w.peak_n / 1e3:.1f} kN, "
             f"ratio {w.impact_ratio:.2f}")
 
