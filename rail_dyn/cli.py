@@ -89,7 +89,9 @@ def cmd_run(args) -> int:
 
     def on_term(signum, frame):  # SIGTERM -> the same clean close as Ctrl-C
         raise KeyboardInterrupt
+    # SIGINT too: a shell starts background jobs with SIGINT ignored, and Python keeps that
     signal.signal(signal.SIGTERM, on_term)
+    signal.signal(signal.SIGINT, on_term)
     print(f"{sc.name}: V = {sc.speed_kmh:g} km/h, dt = {svc.sim.dt:.4g} s, outputs every "
           f"{svc.every} steps ({1 / (svc.every * svc.sim.dt):,.0f} Hz), {len(svc.topics)} topics"
           f" -> {args.out}")
