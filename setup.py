@@ -22,7 +22,8 @@ setup(
                       "rosbags>=0.10"],
     extras_require={
         "plots": ["matplotlib>=3.6"],
-        "test": ["pytest>=7", "matplotlib>=3.6", "mcap-ros2-support>=0.5"],
+        "dds": ["cyclonedds>=0.10.5"],
+        "test": ["pytest>=7", "matplotlib>=3.6", "mcap-ros2-support>=0.5", "cyclonedds>=0.10.5"],
     },
     zip_safe=True,
     maintainer="rail_dyn developers",

@@ -85,7 +85,18 @@ def cmd_run(args) -> int:
     from .sim_service import SimulatorService
     sc = load_scenario(args.scenario, parse_sets(args.set))
     svc = SimulatorService(sc, namespace=args.namespace, output_rate_hz=args.rate)
-    bag = BagWriter(args.out)
+    if args.out is None and args.transport != "dds":
+        raise RailDynError("--out BAG_DIR is required (or --transport dds to publish live)")
+    sinks = []
+    bag = BagWriter(args.out) if args.out else None
+    if bag is not None:
+        sinks.append(bag)
+    if args.transport == "dds":
+        from msg_adapters.dds import DdsSink, discovery_range, domain_id
+        sinks.append(DdsSink(namespace="/" + args.namespace.strip("/"),
+                             on_event=lambda m: print(f"  dds: {m}", flush=True)))
+        print(f"  dds: ROS_DOMAIN_ID {domain_id()}, discovery range {discovery_range()}",
+              flush=True)
 
     def on_term(signum, frame):  # SIGTERM -> the same clean close as Ctrl-C
         raise KeyboardInterrupt
@@ -94,20 +105,23 @@ def cmd_run(args) -> int:
     signal.signal(signal.SIGINT, on_term)
     print(f"{sc.name}: V = {sc.speed_kmh:g} km/h, dt = {svc.sim.dt:.4g} s, outputs every "
           f"{svc.every} steps ({1 / (svc.every * svc.sim.dt):,.0f} Hz), {len(svc.topics)} topics"
-          f" -> {args.out}")
+          f" -> {args.out or ''} {'(live over DDS)' if args.transport == 'dds' else ''}",
+          flush=True)
     progress = Progress("  running", sys.stderr.isatty() or args.progress)
     try:
-        summ = svc.run([bag], pace=args.pace, progress=progress)
+        summ = svc.run(sinks, pace=args.pace, progress=progress)
     except KeyboardInterrupt:
-        print(f"\ninterrupted at t = {svc.sim.t:.6f} s: bag closed and complete "
-              f"({bag.message_count} messages) in {args.out}", file=sys.stderr)
+        what = (f"bag closed and complete ({bag.message_count} messages) in {args.out}"
+                if bag else "stopped")
+        print(f"\ninterrupted at t = {svc.sim.t:.6f} s: {what}", file=sys.stderr)
         return 130
     print(f"  {summ.steps} steps, {summ.sim_time_s:.4f} s simulated in {summ.wall_s:.1f} s "
           f"({summ.steps_per_second:,.0f} steps/s, real-time factor "
           f"{summ.sim_time_s / summ.wall_s:.3g}); {summ.messages} messages")
     for name, pk in zip(WHEEL_NAMES, summ.peak_contact_force_n):
         print(f"  {name:9s} peak contact force {pk / 1e3:7.1f} kN")
-    print(f"  wrote {args.out}")
+    if args.out:
+        print(f"  wrote {args.out}")
     return 0
 
 
@@ -118,15 +132,28 @@ def cmd_detect(args) -> int:
     from .schema import build
     from .wayside_replay import replay, score
     params = build(DetectorParams, parse_sets(args.set), "detector")
-    passages, det = replay(args.bag, params)
-    try:
-        rows = score(args.bag, passages, det)
-    except (ValueError, KeyError):
-        rows = score_free(passages)
+    if args.live:
+        from .wayside_live import LiveDetector
+        live = LiveDetector(args.namespace, params,
+                            say=lambda m: print(f"  {m}", file=sys.stderr, flush=True))
+        print(f"listening on DDS for {args.namespace}/wayside/cribs ...", file=sys.stderr,
+              flush=True)
+        rows = score_free(live.run(idle_timeout=args.idle_timeout))
+        source = "live DDS"
+        ncribs = len(live.detector.names) if live.detector else 0
+    else:
+        if args.bag is None:
+            raise RailDynError("give a BAG_DIR, or --live to listen on DDS")
+        passages, det = replay(args.bag, params)
+        try:
+            rows = score(args.bag, passages, det)
+        except (ValueError, KeyError):
+            rows = score_free(passages)
+        source, ncribs = args.bag, len(det.names)
     if args.json:
-        print(json.dumps({"bag": str(args.bag), "passages": rows}, indent=2))
+        print(json.dumps({"source": str(source), "passages": rows}, indent=2))
         return 0
-    print(f"{args.bag}: {len(rows)} wheel passages over {len(det.names)} crib circuits")
+    print(f"{source}: {len(rows)} wheel passages over {ncribs} crib circuits")
     print(f"  {'wheel':7s} {'side':5s} {'level':5s} {'peak kN':>8s} {'nominal':>8s} "
           f"{'ratio':>6s} {'km/h':>6s} {'true peak':>10s} {'error':>7s}")
     for r in rows:
@@ -134,7 +161,7 @@ def cmd_detect(args) -> int:
                 else "")
         print(f"  {r['wheel']:7s} {r['side']:5s} {r['level']:5s} {r['peak_kn']:8.1f} "
               f"{r['nominal_kn']:8.1f} {r['impact_ratio']:6.2f} {r['speed_kmh']:6.1f}{tail}")
-    if args.plots:
+    if args.plots and not args.live:
         from msg_adapters.replay import contact_forces
 
         from .plots import plot_wayside
@@ -188,7 +215,9 @@ def build_parser() -> argparse.ArgumentParser:
                        "topics into a rosbag2 (MCAP) bag")
     s.add_argument("scenario", help="built-in name or YAML path")
     s.add_argument("--set", action="append", metavar="KEY=VALUE", help="scenario override")
-    s.add_argument("--out", required=True, metavar="BAG_DIR", help="new bag directory")
+    s.add_argument("--out", metavar="BAG_DIR", help="new bag directory (record)")
+    s.add_argument("--transport", choices=("none", "dds"), default="none",
+                   help="dds: also publish live as ROS 2 topics over Cyclone DDS")
     s.add_argument("--rate", type=float, default=10_000.0, metavar="HZ",
                    help="output rate in simulated time (default 10000)")
     s.add_argument("--namespace", default="rail_dyn", help="topic namespace (default rail_dyn)")
@@ -196,8 +225,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="real-time pacing factor (0: as fast as possible)")
     s.add_argument("--progress", action="store_true", help="progress bar even when not a tty")
     s.set_defaults(func=cmd_run)
-    s = sub.add_parser("detect", help="wayside impact detector on a recorded bag")
-    s.add_argument("bag", metavar="BAG_DIR")
+    s = sub.add_parser("detect", help="wayside impact detector on a recorded bag or live")
+    s.add_argument("bag", metavar="BAG_DIR", nargs="?")
+    s.add_argument("--live", action="store_true", help="listen on live DDS topics instead")
+    s.add_argument("--namespace", default="rail_dyn", help="simulator namespace (--live)")
+    s.add_argument("--idle-timeout", type=float, default=10.0,
+                   help="--live: stop after this many seconds without data (default 10)")
     s.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="detector parameter (warn_n, error_n, ratio_warn, presence_n, ...)")
     s.add_argument("--json", action="store_true", help="JSON report")

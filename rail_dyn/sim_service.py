@@ -112,10 +112,11 @@ class SimulatorService:
             out.append((self.topics[CRIBS], serialize("sensor_msgs/msg/JointState", msg)))
         return out
 
-    def diagnostics_message(self) -> tuple[Topic, bytes]:
+    def diagnostics_message(self, final: bool = False) -> tuple[Topic, bytes]:
         wall = max(1e-9, time.monotonic() - self._t0)
         sim = self.sim
-        status = {"level": "OK", "name": "rail_dyn: simulator", "message": "stepping",
+        status = {"level": "OK", "name": "rail_dyn: simulator",
+                  "message": "finished" if final else "stepping",
                   "hardware_id": self.scenario.name,
                   "values": {"sim_time_s": f"{sim.t:.9f}", "dt_s": f"{sim.dt:.3e}",
                              "steps": sim.step_index,
@@ -169,6 +170,11 @@ class SimulatorService:
                     ahead = sim.t / pace - (time.monotonic() - t0)
                     if ahead > 0:
                         time.sleep(ahead)
+            if not stopped:  # an end-of-run status, so live listeners know the run is complete
+                topic, data = self.diagnostics_message(final=True)
+                for s in sinks:
+                    s.write(topic, data, self.stamp_ns())
+                count += 1
         finally:
             for s in sinks:
                 s.close()
