@@ -63,6 +63,7 @@ def _config(rng: str) -> Optional[str]:
                 "<AllowMulticast>false</AllowMulticast></General><Discovery>"
                 "<ParticipantIndex>auto</ParticipantIndex><MaxAutoParticipantIndex>100"
                 "</MaxAutoParticipantIndex><Peers><Peer address='localhost'/></Peers>"
+                "<LeaseDuration>3s</LeaseDuration>"
                 "</Discovery></Domain></CycloneDDS>")
     return ("<CycloneDDS><Domain Id='any'><General><Interfaces>"
             "<NetworkInterface address='127.0.0.1'/></Interfaces>"

@@ -33,8 +33,9 @@ def dds_type_name(typename: str) -> str:
 
 
 def dds_topic_name(topic: str) -> str:
-    """ROS topic '/a/b' -> DDS topic 'rt/a/b'."""
-    return "rt" + topic
+    """ROS topic '/a/b' -> DDS topic 'rt/a/b'; names without a leading '/' (rmw's own
+    ``ros_discovery_info``) are DDS names already."""
+    return "rt" + topic if topic.startswith("/") else topic
 
 
 def _norm(name: str) -> str:
