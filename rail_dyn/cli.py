@@ -1,4 +1,4 @@
-"""Command line: ``rail-dyn simulate | run | detect | recover | scenarios | params``.
+"""Command line: ``rail-dyn simulate | run | detect | recover | bench | scenarios | params``.
 A thin layer over the API and the service cores."""
 
 from __future__ import annotations
@@ -187,6 +187,16 @@ def cmd_recover(args) -> int:
     return 0
 
 
+def cmd_bench(args) -> int:
+    from .bench import markdown, run_bench
+    print(f"stepping benchmark, {args.steps} steps a case (machine noise: rerun to compare)")
+    rows = run_bench(steps=args.steps)
+    if args.markdown:
+        Path(args.markdown).write_text(markdown(rows, args.steps))
+        print(f"  wrote {args.markdown}")
+    return 0
+
+
 def cmd_scenarios(args) -> int:
     for name in builtin_scenarios():
         sc = load_scenario(name)
@@ -239,6 +249,10 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("recover", help="rewrite a bag whose writer was killed (SIGKILL)")
     s.add_argument("bag", metavar="BAG_DIR")
     s.set_defaults(func=cmd_recover)
+    s = sub.add_parser("bench", help="stepping benchmark: steps/s, us/step, real-time factor")
+    s.add_argument("--steps", type=int, default=2000, help="timed steps a case")
+    s.add_argument("--markdown", metavar="FILE", help="also write the table as markdown")
+    s.set_defaults(func=cmd_bench)
     s = sub.add_parser("scenarios", help="list the built-in scenarios")
     s.set_defaults(func=cmd_scenarios)
     s = sub.add_parser("params", help="print the paper's parameter set as commented YAML")

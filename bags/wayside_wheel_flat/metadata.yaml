@@ -5,7 +5,7 @@ rosbag2_bagfile_information:
     nanoseconds: 237600000
   starting_time:
     nanoseconds_since_epoch: 0
-  message_count: 51390
+  message_count: 51391
   topics_with_message_count:
   - topic_metadata:
       name: /clock
@@ -490,7 +490,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e
-    message_count: 24
+    message_count: 25
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -501,8 +501,8 @@ rosbag2_bagfile_information:
       nanoseconds_since_epoch: 0
     duration:
       nanoseconds: 237600000
-    message_count: 51390
+    message_count: 51391
   custom_data:
     writer: rail_dyn
-    written_at: '2026-12-12T19:18:03'
+    written_at: '2026-12-12T19:42:30'
   ros_distro: jazzy

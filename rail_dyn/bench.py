@@ -1,0 +1,78 @@
+"""Stepping benchmark (``rail-dyn bench``): steps/s, us/step, real-time factor and peak memory
+of the stepping paths, same process, same machine. A measurement, never a test assertion.
+
+Only the reference path (NumPy/SciPy, banded Cholesky per step) exists so far; a fast path
+registers in ``PATHS`` and gets its own column and its ratio to the reference.
+"""
+
+from __future__ import annotations
+
+import platform
+import resource
+import time
+import tracemalloc
+from typing import Callable
+
+from .scenario import load_scenario
+from .simulation import Simulation
+
+__all__ = ["CASES", "PATHS", "run_bench", "markdown"]
+
+#: (label, window sleepers, speed km/h, with the 50 mm flat)
+CASES = [("paper 54 km/h smooth", 20, 54.0, False), ("paper 54 km/h flat", 20, 54.0, True),
+         ("paper 160 km/h smooth", 20, 160.0, False), ("paper 160 km/h flat", 20, 160.0, True),
+         ("window 40, 160 km/h", 40, 160.0, False), ("window 80, 160 km/h", 80, 160.0, False),
+         ("window 160, 160 km/h", 160, 160.0, False)]
+
+#: path name -> factory(scenario) returning an object with .step(n) and .dt
+PATHS: dict[str, Callable] = {"reference": Simulation}
+
+
+def _scenario(window: int, speed: float, flat: bool):
+    ov = {"speed_kmh": speed, "track.window_sleepers": window, "output.sleepers": False,
+          "distance_m": 5.0}
+    if flat:  # the flat reaches the contact during the timed steps
+        return load_scenario("paper_wheel_flat", dict(ov, **{"defects.0.first_contact_m": 0.02}))
+    return load_scenario("paper_steady_state", ov)
+
+
+def run_bench(steps: int = 2000, warmup: int = 200, cases=CASES, say=print) -> list[dict]:
+    rows = []
+    for label, window, speed, flat in cases:
+        row = {"case": label, "window": window, "speed_kmh": speed, "flat": flat}
+        for name, factory in PATHS.items():
+            sc = _scenario(window, speed, flat)
+            tracemalloc.start()
+            sim = factory(sc)
+            sim.step(warmup)
+            t0 = time.perf_counter()
+            sim.step(steps)
+            wall = time.perf_counter() - t0
+            _, peak = tracemalloc.get_traced_memory()
+            tracemalloc.stop()
+            row[name] = {"steps_per_s": steps / wall, "us_per_step": wall / steps * 1e6,
+                         "rtf": steps * sim.dt / wall, "peak_mib": peak / 2**20}
+        if "reference" in row:
+            for name in PATHS:
+                row[name]["ratio"] = row[name]["steps_per_s"] / row["reference"]["steps_per_s"]
+        say(f"  {label:24s} " + "  ".join(
+            f"{n}: {row[n]['steps_per_s']:9,.0f} steps/s {row[n]['us_per_step']:8.1f} us "
+            f"RTF {row[n]['rtf']:.4f} x{row[n]['ratio']:.2f}" for n in PATHS))
+        rows.append(row)
+    return rows
+
+
+def markdown(rows: list[dict], steps: int) -> str:
+    cpu = platform.processor() or platform.machine()
+    lines = [f"Machine: {platform.node()} ({cpu}), Python {platform.python_version()}, "
+             f"{steps} timed steps a case after a warm-up, one process, "
+             f"max RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB.",
+             "", "| case | path | steps/s | us/step | real-time factor | ratio to reference "
+             "| peak traced memory (MiB) |", "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        for n in PATHS:
+            v = r[n]
+            lines.append(f"| {r['case']} | {n} | {v['steps_per_s']:,.0f} | "
+                         f"{v['us_per_step']:.1f} | {v['rtf']:.4f} | {v['ratio']:.2f} | "
+                         f"{v['peak_mib']:.1f} |")
+    return "\n".join(lines) + "\n"
