@@ -42,12 +42,15 @@ def run_bench(steps: int = 2000, warmup: int = 200, cases=CASES, say=print) -> l
         row = {"case": label, "window": window, "speed_kmh": speed, "flat": flat}
         for name, factory in PATHS.items():
             sc = _scenario(window, speed, flat)
-            tracemalloc.start()
             sim = factory(sc)
             sim.step(warmup)
             t0 = time.perf_counter()
             sim.step(steps)
             wall = time.perf_counter() - t0
+            # memory in a separate, short traced pass (tracing slows stepping several times)
+            tracemalloc.start()
+            traced = factory(sc)
+            traced.step(min(steps, 200))
             _, peak = tracemalloc.get_traced_memory()
             tracemalloc.stop()
             row[name] = {"steps_per_s": steps / wall, "us_per_step": wall / steps * 1e6,
@@ -68,7 +71,7 @@ def markdown(rows: list[dict], steps: int) -> str:
              f"{steps} timed steps a case after a warm-up, one process, "
              f"max RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB.",
              "", "| case | path | steps/s | us/step | real-time factor | ratio to reference "
-             "| peak traced memory (MiB) |", "|---|---|---|---|---|---|---|"]
+             "| peak traced memory (MiB, build + 200 steps) |", "|---|---|---|---|---|---|---|"]
     for r in rows:
         for n in PATHS:
             v = r[n]
