@@ -145,6 +145,8 @@ class DdsSink:
         self.on_event = on_event
         self.wait_s = wait_for_acks_s
         self._types: dict[str, type] = {}
+        self.dropped = 0
+        self._warned: set = set()
 
     def open(self, topics) -> None:
         for t in topics:
@@ -162,7 +164,14 @@ class DdsSink:
     def write(self, topic: Topic, data: bytes, stamp_ns: int) -> None:
         # the payload on the wire is exactly ``data`` (tested): deserialise into the DDS type,
         # cyclonedds serialises it back
-        self.node.writers[topic.name].write(self._types[topic.name].deserialize(data))
+        try:
+            self.node.writers[topic.name].write(self._types[topic.name].deserialize(data))
+        except Exception as exc:  # noqa: BLE001 - a reliable reader stalled past the blocking
+            self.dropped += 1     # time: keep running, say so once per topic
+            if topic.name not in self._warned:
+                self._warned.add(topic.name)
+                self.on_event(f"write to {topic.name} failed ({exc}); a subscriber is not "
+                              f"keeping up, samples are being dropped for it")
 
     def close(self) -> None:
         for w in self.node.writers.values():  # let reliable readers catch up before leaving
