@@ -10,7 +10,7 @@ OUT ?= out
 $(VENV)/.installed: setup.py
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[test,plots,dds]'
+	$(PY) -m pip install --quiet -e '.[test,plots,dds,fast]'
 	touch $@
 
 # The main job, no ROS needed: the paper's flat over a wayside zone -> MCAP bag -> detector

@@ -23,6 +23,7 @@ setup(
     extras_require={
         "plots": ["matplotlib>=3.6"],
         "dds": ["cyclonedds>=0.10.5"],
+        "fast": ["numba>=0.59"],
         "test": ["pytest>=7", "matplotlib>=3.6", "mcap-ros2-support>=0.5", "cyclonedds>=0.10.5"],
     },
     zip_safe=True,

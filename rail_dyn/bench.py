@@ -1,8 +1,8 @@
 """Stepping benchmark (``rail-dyn bench``): steps/s, us/step, real-time factor and peak memory
 of the stepping paths, same process, same machine. A measurement, never a test assertion.
 
-Only the reference path (NumPy/SciPy, banded Cholesky per step) exists so far; a fast path
-registers in ``PATHS`` and gets its own column and its ratio to the reference.
+Paths: the reference (NumPy/SciPy, banded Cholesky per step) and, where numba imports, the
+compiled kernel (the same algorithm); each case reports both and their ratio.
 """
 
 from __future__ import annotations
@@ -13,6 +13,9 @@ import time
 import tracemalloc
 from typing import Callable
 
+from dataclasses import replace
+
+from .kernels import have_numba
 from .scenario import load_scenario
 from .simulation import Simulation
 
@@ -24,8 +27,16 @@ CASES = [("paper 54 km/h smooth", 20, 54.0, False), ("paper 54 km/h flat", 20, 5
          ("window 40, 160 km/h", 40, 160.0, False), ("window 80, 160 km/h", 80, 160.0, False),
          ("window 160, 160 km/h", 160, 160.0, False)]
 
+def _with_kernel(kernel: str) -> Callable:
+    def make(sc):
+        return Simulation(replace(sc, integrator=replace(sc.integrator, kernel=kernel)))
+    return make
+
+
 #: path name -> factory(scenario) returning an object with .step(n) and .dt
-PATHS: dict[str, Callable] = {"reference": Simulation}
+PATHS: dict[str, Callable] = {"reference": _with_kernel("reference")}
+if have_numba():
+    PATHS["compiled"] = _with_kernel("compiled")
 
 
 def _scenario(window: int, speed: float, flat: bool):

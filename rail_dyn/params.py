@@ -210,7 +210,17 @@ class IntegratorParams:
                                     "(false, as the paper's flow chart)",
                                     source="assumption: halves the lag of the explicit coupling")
 
+    kernel: str = param("auto", choices=("auto", "reference", "compiled"),
+                        doc="stepping kernel: 'reference' NumPy/SciPy, 'compiled' the same "
+                            "algorithm in numba, 'auto' compiled where numba imports",
+                        source="the compiled kernel reproduces the reference to round-off")
+
     def check(self, path: str) -> None:
+        if self.kernel == "compiled":
+            from .kernels import have_numba
+            if not have_numba():
+                raise ScenarioError(f"{path}.kernel: got 'compiled'; numba is not installed "
+                                    f"(pip install numba), allowed here: 'auto', 'reference'")
         if self.newmark_beta < 0.25 * (self.newmark_gamma + 0.5) ** 2 - 1e-12:
             raise ScenarioError(f"{path}.newmark_beta: got {self.newmark_beta}; allowed for "
                                 f"unconditional stability: >= (gamma + 1/2)^2 / 4 = "

@@ -15,6 +15,7 @@ from typing import Callable, Iterator, Optional
 
 import numpy as np
 
+from .contact import RAIL_OF_WHEEL
 from .integrators import BandedNewmark, DenseNewmark, NewmarkConstants
 from .outputs import Result
 from .params import WHEEL_NAMES
@@ -66,6 +67,12 @@ class Simulation:
         self.cuts = 0
         self._predict = sc.integrator.contact_predictor
         self._sensor_cache: dict = {}
+        from .kernels import have_numba
+        kernel = sc.integrator.kernel
+        self.kernel = "compiled" if kernel == "compiled" or (kernel == "auto" and have_numba()) \
+            else "reference"
+        if self.kernel == "compiled":
+            self._setup_compiled(nm)
 
     # ------------------------------------------------------------------ state
     @property
@@ -93,7 +100,119 @@ class Simulation:
         self._sensor_cache.clear()
 
     def step(self, n: int = 1) -> None:
-        """Advance ``n`` time steps."""
+        """Advance ``n`` time steps (with the compiled kernel where selected)."""
+        if self.kernel == "compiled":
+            self._step_compiled(n)
+        else:
+            self._step_reference(n)
+
+    # ------------------------------------------------------------- compiled
+    def _setup_compiled(self, nm) -> None:
+        from .contact import RAIL_OF_WHEEL, _U_SLOTS, hermite_powers
+        from .integrators import to_upper_banded
+        ti = self._track_int
+        b = ti.bandwidth
+
+        def banded(A):
+            ab, bb = to_upper_banded(A)
+            out = np.zeros((b + 1, A.shape[0]))
+            out[b - bb:] = ab
+            return out
+
+        sysm = self.system
+        self._k = dict(
+            chol=np.ascontiguousarray(ti.chol.T), Mab=np.ascontiguousarray(banded(ti.M).T),
+            Cab=np.ascontiguousarray(banded(ti.C).T), b=b,
+            veh_inv=self._veh_int.inv, veh_M=self._veh_int.M, veh_C=self._veh_int.C,
+            gravity=sysm.vehicle.gravity, G=np.ascontiguousarray(sysm.vehicle.contact),
+            s=sysm.contact.s, circle_gap=sysm.contact.circle_gap,
+            elem_u=np.ascontiguousarray(sysm.elem_dofs[:, :, _U_SLOTS]),
+            rail_of_wheel=RAIL_OF_WHEEL.astype(np.int64), pow_h=hermite_powers(sysm.h),
+            x0=float(self.scenario.vehicle_start_m), x_offset=sysm.vehicle.x_offset,
+            h=float(sysm.h), V=float(self.scenario.speed), dt=float(self.dt),
+            k_spring=float(sysm.contact.k_spring),
+            nm=np.array([nm.a0, nm.a1, nm.a2, nm.a3, nm.a4, nm.a5, nm.a6, nm.a7]),
+            predict=bool(self._predict), centre=int(sysm.contact.centre))
+        self._last_force = np.zeros(4)
+        self._last_overlap = np.zeros(4)
+
+    def _geometry(self, first_step: int, m: int):
+        """(offsets (m, 4, ns), used): wheel gap + rail depth at every sub-spring of the chunk,
+        or an empty array when no defect comes near (round wheels on smooth rails)."""
+        sysm = self.system
+        con = sysm.contact
+        wheels = [i for i in range(4) if not con.wheels[i].empty]
+        rails = [i for i in range(4) if not con.rails[RAIL_OF_WHEEL[i]].empty]
+        if not wheels and not rails:
+            return np.zeros((0, 4, con.s.size)), False
+        R = self.scenario.vehicle.wheel_radius_m
+        steps = first_step + np.arange(m)
+        travel = self.scenario.speed * steps * self.dt
+        off = np.broadcast_to(con.circle_gap, (m, 4, con.s.size)).copy()
+        used = False
+        half = con.s[-1] / R
+        for i in wheels:
+            surf = con.wheels[i]
+            for k in range(m):
+                th = travel[k] / R
+                if surf.near(th, half):
+                    off[k, i] = con.wheel_gap(i, th)
+                    used = True
+        for i in rails:
+            rail = con.rails[RAIL_OF_WHEEL[i]]
+            xw = self.scenario.vehicle_start_m + travel + sysm.vehicle.x_offset[i]
+            lo, hi = xw[0] + con.s[0], xw[-1] + con.s[-1]
+            if not any(not (hi < d.extent()[0] or lo > d.extent()[1]) for d in rail.defects):
+                continue
+            for k in range(m):
+                depth = rail.depth(xw[k] + con.s)
+                if depth.any():
+                    off[k, i] += depth
+                    used = True
+        return off, used
+
+    def _step_compiled(self, n: int) -> None:
+        from .kernels.compiled import run_steps
+        sysm = self.system
+        kw = self._k
+        V, dt = self.scenario.speed, self.dt
+        while n > 0:
+            while sysm.shift_due(V * (self.step_index + 1) * dt, self.j0):
+                self._cut_and_merge()
+            m = 1
+            limit = min(n, 2000)
+            if self.scenario.track.mode == "endless":  # steps before the next cut (Fig. 4)
+                c_th = (self.j0 + sysm.n_units / 2) * sysm.spacing
+                travel_th = c_th - self.scenario.vehicle_start_m + sysm.half_wheelbase
+                first_cut = int(np.ceil(travel_th / (V * dt))) - 1
+                while first_cut > self.step_index and sysm.shift_due(V * first_cut * dt,
+                                                                     self.j0):
+                    first_cut -= 1
+                while not sysm.shift_due(V * (first_cut + 1) * dt, self.j0):
+                    first_cut += 1
+                m = max(1, min(limit, first_cut - self.step_index))
+            else:
+                m = limit
+            off, used = self._geometry(self.step_index + 1, m)
+            run_steps(m, self.step_index, self.u, self.v, self.a, self.uv, self.vv, self.av,
+                      kw["chol"], kw["Mab"], kw["Cab"], kw["b"], kw["veh_inv"], kw["veh_M"],
+                      kw["veh_C"], kw["gravity"], kw["G"], kw["s"], kw["circle_gap"],
+                      off if used else np.zeros((1, 4, kw["s"].size)), used, kw["elem_u"],
+                      kw["rail_of_wheel"], kw["pow_h"], kw["x0"], kw["x_offset"],
+                      sysm.x_start(self.j0), kw["h"], kw["V"], kw["dt"], kw["k_spring"],
+                      kw["nm"], kw["predict"], kw["centre"], self.peak_force, self.min_force,
+                      self._last_force, self._last_overlap)
+            self.step_index += m
+            n -= m
+        # a contact state for sample(): geometry from the current positions, the force and
+        # overlap of the last step as the kernel computed them
+        cs = sysm.contact_at(self.travel, self.uv, self.u, self.j0)
+        cs.force = self._last_force.copy()
+        cs.overlap_centre = self._last_overlap.copy()
+        self.contact_state = cs
+
+    # ------------------------------------------------------------ reference
+    def _step_reference(self, n: int) -> None:
         sysm = self.system
         dt = self.dt
         V = self.scenario.speed
