@@ -24,7 +24,7 @@ demo: $(VENV)/.installed
 # The example bag in bags/ (a test regenerates it and compares every message)
 example-bag: $(VENV)/.installed
 	rm -rf bags/wayside_wheel_flat
-	$(VENV)/bin/rail-dyn run wayside_wheel_flat --out bags/wayside_wheel_flat
+	$(VENV)/bin/rail-dyn run wayside_wheel_flat --set integrator.kernel=reference --out bags/wayside_wheel_flat
 
 test: $(VENV)/.installed
 	$(PY) -m pytest -q -ra

@@ -231,8 +231,8 @@ def test_example_bag_regenerates_message_for_message(tmp_path):
     ref = ROOT / "bags" / "wayside_wheel_flat"
     out = tmp_path / "again"
     p = subprocess.run([sys.executable, "-m", "rail_dyn.cli", "run", "wayside_wheel_flat",
-                        "--out", str(out)], capture_output=True, text=True, cwd=ROOT,
-                       timeout=600)
+                        "--set", "integrator.kernel=reference", "--out", str(out)],
+                       capture_output=True, text=True, cwd=ROOT, timeout=600)
     assert p.returncode == 0, p.stderr
     a, b = list(read_bag(ref)), list(read_bag(out))
     assert len(a) == len(b) > 10000
