@@ -60,4 +60,4 @@ integrator:
   newmark_beta: 0.25  # -; Newmark beta; assumption: average acceleration, unconditionally stable
   newmark_gamma: 0.5  # -; Newmark gamma; assumption: no numerical damping
   contact_predictor: true  # evaluate the contact at the Newmark-predicted positions of the step's end (true) or at the step's start (false, as the paper's flow chart); assumption: halves the lag of the explicit coupling
-  kernel: "auto"  # stepping kernel: 'reference' NumPy/SciPy, 'compiled' the same algorithm in numba, 'auto' compiled where numba imports; the compiled kernel reproduces the reference to round-off
+  kernel: "auto"  # stepping kernel: 'reference' NumPy/SciPy, 'compiled' the same algorithm in numba, 'auto' compiled where numba imports; assumption: an implementation choice, not physics; the compiled kernel reproduces the reference to round-off (tests)

@@ -213,7 +213,8 @@ class IntegratorParams:
     kernel: str = param("auto", choices=("auto", "reference", "compiled"),
                         doc="stepping kernel: 'reference' NumPy/SciPy, 'compiled' the same "
                             "algorithm in numba, 'auto' compiled where numba imports",
-                        source="the compiled kernel reproduces the reference to round-off")
+                        source="assumption: an implementation choice, not physics; the compiled "
+                               "kernel reproduces the reference to round-off (tests)")
 
     def check(self, path: str) -> None:
         if self.kernel == "compiled":

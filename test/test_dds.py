@@ -100,9 +100,11 @@ def _env():
                 PYTHONUNBUFFERED="1")
 
 
-def _sim(out=None, distance="6.6"):
+def _sim(out=None, distance="6.6", pace=None):
     cmd = [sys.executable, "-m", "rail_dyn.cli", "run", "wayside_wheel_flat", "--transport",
            "dds", "--set", f"distance_m={distance}"]
+    if pace:  # simulated seconds per wall second: the run lasts 0.2376 s / pace
+        cmd += ["--pace", pace]
     if out:
         cmd += ["--out", str(out)]
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -161,7 +163,7 @@ def test_every_sample_arrives_and_live_detector_equals_offline(tmp_path):
 
 @pytest.mark.slow
 def test_late_subscriber_and_killed_subscriber(tmp_path):
-    sim = _sim(tmp_path / "bag")
+    sim = _sim(tmp_path / "bag", pace="0.01")  # ~24 s, whatever the machine's speed
     _wait_line(sim, "dds: ROS_DOMAIN_ID")
     time.sleep(4.0)
     late = _detector()                      # joins mid-run
@@ -178,7 +180,7 @@ def test_late_subscriber_and_killed_subscriber(tmp_path):
 
 @pytest.mark.slow
 def test_late_subscriber_says_so_and_killed_publisher_is_reported(tmp_path):
-    sim = _sim()
+    sim = _sim(pace="0.01")
     _wait_line(sim, "dds: ROS_DOMAIN_ID")
     time.sleep(3.0)
     det = _detector(idle="15")
