@@ -19,6 +19,13 @@ def _plt():
     return plt
 
 
+def _finish(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    _plt().close(fig)
+    return path
+
+
 def plot_contact_forces(r: Result, path: Path, title: str = "") -> Path:
     """The four contact forces against travel (paper Fig. 11)."""
     plt = _plt()
@@ -32,10 +39,7 @@ def plot_contact_forces(r: Result, path: Path, title: str = "") -> Path:
     axes[0].set_title(title or f"Contact forces, {r.meta['scenario']}, "
                       f"{r.meta['speed_kmh']:g} km/h (dashed: static load)")
     axes[-1].set_xlabel("travel of the leading wheelset (m)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _finish(fig, path)
 
 
 def plot_wheel_response(r: Result, path: Path, wheel: int = 0) -> Path:
@@ -59,10 +63,7 @@ def plot_wheel_response(r: Result, path: Path, wheel: int = 0) -> Path:
     axes[0].set_title(f"{WHEEL_NAMES[wheel]}, {r.meta['scenario']}, {r.meta['speed_kmh']:g} km/h")
     for ax in axes:
         ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _finish(fig, path)
 
 
 def plot_sleeper_response(r: Result, path: Path, index: int, side: int = 0) -> Path:
@@ -82,10 +83,7 @@ def plot_sleeper_response(r: Result, path: Path, index: int, side: int = 0) -> P
                       f"{r.meta['speed_kmh']:g} km/h")
     for ax in axes:
         ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _finish(fig, path)
 
 
 def plot_all(r: Result, outdir: Path, sleeper: int | None = None) -> list[Path]:
@@ -127,7 +125,4 @@ def plot_wayside(t, crib_load, names, passages, truth_t, truth, path: Path,
     axes[0].set_title("Wayside detector: crib-circuit loads (colour), true contact forces (grey),"
                       " detected peaks (dots), WARN level (dashed)", fontsize=9)
     axes[1].set_xlabel("simulated time (s)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _finish(fig, path)

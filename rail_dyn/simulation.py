@@ -18,7 +18,6 @@ import numpy as np
 from .contact import RAIL_OF_WHEEL
 from .integrators import BandedNewmark, DenseNewmark, NewmarkConstants
 from .outputs import Result
-from .params import WHEEL_NAMES
 from .scenario import Scenario
 from .statics import StaticState, solve_static
 from .system import CoupledSystem
@@ -372,5 +371,3 @@ class Simulation:
         return (f"Simulation({sc.name!r}, V={sc.speed_kmh:g} km/h, dt={self.dt:.3e} s, "
                 f"{self.system.layout.n_dof} track DOFs, step {self.step_index})")
 
-
-WHEEL_COLUMNS = WHEEL_NAMES

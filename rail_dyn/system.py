@@ -15,7 +15,9 @@ from .contact import RAIL_OF_WHEEL, ContactModel
 from .defects import RailSurface, WheelSurface
 from .params import RAIL_NAMES, WHEEL_NAMES
 from .scenario import Scenario
-from .track import assemble
+from .elements.timoshenko_rail import alpha
+from .elements.timoshenko_rail import mass as rail_mass
+from .track import assemble, ballast_springs
 from .vehicle import vehicle_matrices
 
 __all__ = ["CoupledSystem"]
@@ -58,7 +60,6 @@ class CoupledSystem:
         kp, cp = self.track.parts_K["pad"], self.track.parts_C["pad"]
         self.pad_K = -kp[seat_w.ravel()]
         self.pad_C = -cp[seat_w.ravel()]
-        from .track import ballast_springs
         kb, cb = ballast_springs(tr)
         self.ballast_k, self.ballast_c = kb, cb
         self.sleeper_w = lay.sleeper[:, :, 0]  # (units, 7)
@@ -81,7 +82,6 @@ class CoupledSystem:
 
     def rail_point(self, x: float, rail: int, j0: int):
         """(dofs (8,), alpha (8,)) interpolating rail ``rail`` at ground x, or None if outside."""
-        from .elements.timoshenko_rail import alpha
         loc = (x - self.x_start(j0)) / self.h
         e = math.floor(loc)
         if not 0 <= e < 4 * self.n_units:
@@ -111,7 +111,6 @@ class CoupledSystem:
         seg_dofs = np.concatenate([lay.rail[rail, n] for n in nodes])
         seg[seg_dofs] = 1.0
         # mass of the two segment elements, to exclude the segment's own inertia
-        from .elements.timoshenko_rail import mass as rail_mass
         r = self.scenario.track.rail
         me = rail_mass(self.h, r.density_kg_per_m3, r.area_m2, r.second_moment_m4)
         g_m = ones @ tm.M
