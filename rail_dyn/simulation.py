@@ -15,7 +15,7 @@ from typing import Callable, Iterator, Optional
 
 import numpy as np
 
-from .contact import RAIL_OF_WHEEL
+from .contact import RAIL_OF_WHEEL, ContactState
 from .integrators import BandedNewmark, DenseNewmark, NewmarkConstants
 from .outputs import Result
 from .scenario import Scenario
@@ -203,12 +203,20 @@ class Simulation:
                       self._last_force, self._last_overlap)
             self.step_index += m
             n -= m
-        # a contact state for sample(): geometry from the current positions, the force and
-        # overlap of the last step as the kernel computed them
-        cs = sysm.contact_at(self.travel, self.uv, self.u, self.j0)
-        cs.force = self._last_force.copy()
-        cs.overlap_centre = self._last_overlap.copy()
-        self.contact_state = cs
+        # a contact state for sample(): the force and overlap of the last step as the kernel
+        # computed them, and the element under each wheel centre (all sample() needs)
+        con = sysm.contact
+        loc = (sysm.wheel_x(self.travel) - sysm.x_start(self.j0)) / sysm.h
+        e = np.clip(np.floor(loc).astype(np.int64), 0, sysm.elem_dofs.shape[1] - 1)
+        element = np.zeros((4, con.s.size), dtype=np.int64)
+        xi = np.zeros((4, con.s.size))
+        element[:, con.centre] = e
+        xi[:, con.centre] = 2.0 * (loc - e) - 1.0
+        self.contact_state = ContactState(
+            force=self._last_force.copy(), overlap_centre=self._last_overlap.copy(),
+            spring_force=np.zeros((4, con.s.size)), element=element, xi=xi,
+            u_dofs=np.zeros((4, 2, 4), dtype=np.int64), moments=np.zeros((4, 2, 4)),
+            pow_h=self._k["pow_h"], elem_dofs=sysm.elem_dofs)
 
     # ------------------------------------------------------------ reference
     def _step_reference(self, n: int) -> None:
