@@ -108,6 +108,18 @@ class ContactModel:
             r = R + surf.deviation(theta + psi)
         return R - np.sqrt(np.maximum(r**2 - s**2, 0.0))
 
+    def wheel_gap_many(self, i: int, thetas: np.ndarray) -> np.ndarray:
+        """:meth:`wheel_gap` for many rolled angles at once: (len(thetas), n)."""
+        surf = self.wheels[i]
+        R, s = self.R, self.s[None, :]
+        th = np.asarray(thetas, dtype=float)[:, None]
+        psi = np.arcsin(s / R)
+        r = R + surf.deviation(th + psi)
+        for _ in range(2):  # fixed point on the polar ray: s = r(phi) sin(psi)
+            psi = np.arcsin(np.clip(s / r, -1, 1))
+            r = R + surf.deviation(th + psi)
+        return R - np.sqrt(np.maximum(r**2 - s**2, 0.0))
+
     def evaluate(self, x_wheel, theta, u_wheel, u_track, x_start, h, elem_dofs) -> ContactState:
         """Contact of the 4 wheels at ground positions ``x_wheel`` (m) and rolled angles
         ``theta`` (rad), wheel contact-point displacements ``u_wheel`` (m, down) and track

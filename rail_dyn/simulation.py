@@ -108,20 +108,12 @@ class Simulation:
     # ------------------------------------------------------------- compiled
     def _setup_compiled(self, nm) -> None:
         from .contact import RAIL_OF_WHEEL, _U_SLOTS, hermite_powers
-        from .integrators import to_upper_banded
         ti = self._track_int
         b = ti.bandwidth
 
-        def banded(A):
-            ab, bb = to_upper_banded(A)
-            out = np.zeros((b + 1, A.shape[0]))
-            out[b - bb:] = ab
-            return out
-
         sysm = self.system
         self._k = dict(
-            chol=np.ascontiguousarray(ti.chol.T), Mab=np.ascontiguousarray(banded(ti.M).T),
-            Cab=np.ascontiguousarray(banded(ti.C).T), b=b,
+            chol=np.ascontiguousarray(ti.chol.T), b=b, **self._union_csr(ti.M, ti.C),
             veh_inv=self._veh_int.inv, veh_M=self._veh_int.M, veh_C=self._veh_int.C,
             gravity=sysm.vehicle.gravity, G=np.ascontiguousarray(sysm.vehicle.contact),
             s=sysm.contact.s, circle_gap=sysm.contact.circle_gap,
@@ -134,6 +126,19 @@ class Simulation:
             predict=bool(self._predict), centre=int(sysm.contact.centre))
         self._last_force = np.zeros(4)
         self._last_overlap = np.zeros(4)
+
+    @staticmethod
+    def _union_csr(M, C) -> dict:
+        """M and C on their union CSR pattern (values aligned entry by entry)."""
+        import scipy.sparse as sp
+        pattern = (abs(sp.csr_matrix(M)) + abs(sp.csr_matrix(C))).tocsr()
+        pattern.sort_indices()
+        rows = np.repeat(np.arange(pattern.shape[0]), np.diff(pattern.indptr))
+        cols = pattern.indices
+        mv = np.asarray(sp.csr_matrix(M)[rows, cols]).ravel()
+        cv = np.asarray(sp.csr_matrix(C)[rows, cols]).ravel()
+        return {"indptr": pattern.indptr.astype(np.int64), "indices": cols.astype(np.int64),
+                "mvals": mv, "cvals": cv}
 
     def _geometry(self, first_step: int, m: int):
         """(offsets (m, 4, ns), used): wheel gap + rail depth at every sub-spring of the chunk,
@@ -152,11 +157,11 @@ class Simulation:
         half = con.s[-1] / R
         for i in wheels:
             surf = con.wheels[i]
-            for k in range(m):
-                th = travel[k] / R
-                if surf.near(th, half):
-                    off[k, i] = con.wheel_gap(i, th)
-                    used = True
+            th = travel / R
+            near = np.array([surf.near(t, half) for t in th])
+            if near.any():
+                off[near, i] = con.wheel_gap_many(i, th[near])
+                used = True
         for i in rails:
             rail = con.rails[RAIL_OF_WHEEL[i]]
             xw = self.scenario.vehicle_start_m + travel + sysm.vehicle.x_offset[i]
@@ -194,7 +199,8 @@ class Simulation:
                 m = limit
             off, used = self._geometry(self.step_index + 1, m)
             run_steps(m, self.step_index, self.u, self.v, self.a, self.uv, self.vv, self.av,
-                      kw["chol"], kw["Mab"], kw["Cab"], kw["b"], kw["veh_inv"], kw["veh_M"],
+                      kw["chol"], kw["indptr"], kw["indices"], kw["mvals"], kw["cvals"],
+                      kw["b"], kw["veh_inv"], kw["veh_M"],
                       kw["veh_C"], kw["gravity"], kw["G"], kw["s"], kw["circle_gap"],
                       off if used else np.zeros((1, 4, kw["s"].size)), used, kw["elem_u"],
                       kw["rail_of_wheel"], kw["pow_h"], kw["x0"], kw["x_offset"],

@@ -14,7 +14,7 @@ from numba import njit
 
 
 @njit(cache=True, fastmath=True)
-def run_steps(k_steps, step0, u, v, a, uv, vv, av, Ut, Mt, Ct, b,
+def run_steps(k_steps, step0, u, v, a, uv, vv, av, Ut, indptr, indices, mvals, cvals, b,
               veh_inv, veh_M, veh_C, gravity, G, s, circle_gap, offsets, use_offsets,
               elem_u, rail_of_wheel, pow_h, x0, x_offset, x_start, h, V, dt, k_spring,
               nm, predict, centre, peak, minf, last_force, last_overlap):
@@ -101,19 +101,14 @@ def run_steps(k_steps, step0, u, v, a, uv, vv, av, Ut, Mt, Ct, b,
             rhs[i] = 0.0
         for jj in range(nl):
             rhs[load_dof[jj]] += load_val[jj]
-        # band matrices stored transposed: X[j, b + i - j] = A[i, j] for j - b <= i <= j,
-        # so that every inner loop runs over contiguous memory
-        for j in range(n):
-            i0 = j - b if j - b > 0 else 0
-            pj = p[j]
-            qj = q[j]
-            acc = Mt[j, b] * pj + Ct[j, b] * qj
-            for i in range(i0, j):
-                mm = Mt[j, b + i - j]
-                cc = Ct[j, b + i - j]
-                rhs[i] += mm * pj + cc * qj
-                acc += mm * p[i] + cc * q[i]
-            rhs[j] += acc
+        # M p + C q on the union sparsity pattern of M and C (CSR, full storage): a tenth of
+        # the band's entries are nonzero
+        for i in range(n):
+            acc = rhs[i]
+            for kk in range(indptr[i], indptr[i + 1]):
+                j = indices[kk]
+                acc += mvals[kk] * p[j] + cvals[kk] * q[j]
+            rhs[i] = acc
         # banded Cholesky solve U^T U x = rhs with U[i, j] = Ut[j, b + i - j]
         for j in range(n):
             acc = rhs[j]
