@@ -91,7 +91,8 @@ class DdsNode:
     """One DDS participant standing for one ROS node."""
 
     def __init__(self, name: str, namespace: str = "/"):
-        self.name, self.namespace = name, namespace if namespace.startswith("/") else "/" + namespace
+        self.name = name
+        self.namespace = namespace if namespace.startswith("/") else "/" + namespace
         dom = domain_id()
         cfg = _config(discovery_range())
         if dom not in _domains:

@@ -27,6 +27,7 @@ CASES = [("paper 54 km/h smooth", 20, 54.0, False), ("paper 54 km/h flat", 20, 5
          ("window 40, 160 km/h", 40, 160.0, False), ("window 80, 160 km/h", 80, 160.0, False),
          ("window 160, 160 km/h", 160, 160.0, False)]
 
+
 def _with_kernel(kernel: str) -> Callable:
     def make(sc):
         return Simulation(replace(sc, integrator=replace(sc.integrator, kernel=kernel)))

@@ -64,7 +64,8 @@ def cmd_simulate(args) -> int:
           f"real-time factor {sim.t / wall:.3g}); static wheel load {p0 / 1e3:.1f} kN")
     print("  wheel      peak kN   min kN   peak/static")
     for i, name in enumerate(WHEEL_NAMES):
-        print(f"  {name:9s} {r.peak_contact_force[i] / 1e3:8.1f} {r.meta['min_contact_force_n'][i] / 1e3:8.1f}"
+        low = r.meta["min_contact_force_n"][i]
+        print(f"  {name:9s} {r.peak_contact_force[i] / 1e3:8.1f} {low / 1e3:8.1f}"
               f" {r.peak_contact_force[i] / p0:10.2f}")
     if args.plots:
         from .plots import plot_all

@@ -77,6 +77,8 @@ class ContactState:
         e = self.element[:, centre]
         a, _ = alpha(self.xi[:, centre], self.pow_h[0, 1] * 8)
         return self.elem_dofs[RAIL_OF_WHEEL, e], a.T
+
+
 class ContactModel:
     """Sub-spring contact for the four wheels over the current track window."""
 

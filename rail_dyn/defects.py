@@ -325,8 +325,8 @@ class RailSurface:
         for d in self.defects:
             if isinstance(d, RailRoughness):
                 rng = np.random.default_rng(d.seed)
-                w = np.geomspace(2 * math.pi / d.max_wavelength_m, 2 * math.pi / d.min_wavelength_m,
-                                 d.n_components + 1)
+                w = np.geomspace(2 * math.pi / d.max_wavelength_m,
+                                 2 * math.pi / d.min_wavelength_m, d.n_components + 1)
                 wc = np.sqrt(w[1:] * w[:-1])
                 amp = d.scale * np.sqrt(2 * fra_psd(wc, d.fra_class) * np.diff(w))
                 ph = rng.uniform(0, 2 * math.pi, wc.size)

@@ -148,7 +148,8 @@ class Scenario:
                     raise ScenarioError(f"{where}: rail defect at chainage {a:g}..{b:g} m is "
                                         f"never reached; the wheels cover {lo:g}..{hi:g} m "
                                         f"(vehicle_start_m, distance_m)")
-            if d.type == "wheel_roughness" and d.min_wavelength_m < 2 * self.contact.spring_spacing_m:
+            if d.type == "wheel_roughness" \
+                    and d.min_wavelength_m < 2 * self.contact.spring_spacing_m:
                 raise ScenarioError(f"{where}.min_wavelength_m: got {d.min_wavelength_m}; "
                                     f"allowed: >= 2 x contact.spring_spacing_m")
         names = [s.name for s in self.sensors]

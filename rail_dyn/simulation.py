@@ -384,4 +384,3 @@ class Simulation:
         sc = self.scenario
         return (f"Simulation({sc.name!r}, V={sc.speed_kmh:g} km/h, dt={self.dt:.3e} s, "
                 f"{self.system.layout.n_dof} track DOFs, step {self.step_index})")
-

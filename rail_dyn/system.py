@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from .contact import RAIL_OF_WHEEL, ContactModel
+from .contact import ContactModel
 from .defects import RailSurface, WheelSurface
 from .params import RAIL_NAMES, WHEEL_NAMES
 from .scenario import Scenario
@@ -125,4 +125,3 @@ class CoupledSystem:
         u_w = self.vehicle.contact @ u_vehicle
         return self.contact.evaluate(x, theta, u_w, u_track, self.x_start(j0), self.h,
                                      self.elem_dofs)
-

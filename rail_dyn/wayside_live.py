@@ -121,7 +121,9 @@ class LiveDetector:
             load = self.pending.pop(s)
             self.accel.pop(s, None)
             self.samples += 1
-            for w in self.detector.feed(s * 1e-9, load, acc if acc is not None else [math.nan] * n):
+            if acc is None:
+                acc = [math.nan] * n
+            for w in self.detector.feed(s * 1e-9, load, acc):
                 self.passages.append(w)
                 self.say(f"{w.wheel} {w.side}: {w.level}, peak {w.peak_n / 1e3:.1f} kN, "
                          f"nominal {w.nominal_n / 1e3:.1f} kN, ratio {w.impact_ratio:.2f}")

@@ -119,7 +119,8 @@ def test_mcap_file_profile_schemas_channels_summary(recorded):
         assert qos[0]["reliability"] in ("reliable", "best_effort")
     names = {ch.topic for ch in summary.channels.values()}
     assert {"/clock", "/rail_dyn/wheels/w1_left/contact_force", "/rail_dyn/wayside/sleepers",
-            "/rail_dyn/wayside/rail_left_2p1/imu/data_raw", "/diagnostics", "/rail_dyn/wayside/cribs"} <= names
+            "/rail_dyn/wayside/rail_left_2p1/imu/data_raw", "/diagnostics",
+            "/rail_dyn/wayside/cribs"} <= names
     clock = next(c for c in summary.channels.values() if c.topic == "/clock")
     assert yaml.safe_load(clock.metadata["offered_qos_profiles"])[0]["reliability"] == \
         "best_effort"

@@ -94,7 +94,8 @@ def test_roughness_is_seeded_and_follows_the_spectrum():
     c = RailSurface([RailRoughness(seed=2, **kw)]).depth(np.linspace(0, 200, 20001))
     assert np.array_equal(a, b) and not np.allclose(a, c)
     w = np.geomspace(2 * np.pi / 20.0, 2 * np.pi / 0.5, 20001)
-    var = np.trapezoid(fra_psd(w, 4), w) if hasattr(np, "trapezoid") else np.trapz(fra_psd(w, 4), w)
+    trapz = np.trapezoid if hasattr(np, "trapezoid") else np.trapz  # NumPy 2 / 1.26
+    var = trapz(fra_psd(w, 4), w)
     assert a.var() == pytest.approx(var, rel=0.25)  # one realisation: within 25%
     assert a.min() >= 0  # a depth below the nominal top
 

@@ -13,7 +13,7 @@ import pytest
 
 cyclonedds = pytest.importorskip("cyclonedds", reason="cyclonedds (pip) is not installed")
 
-from cyclonedds.core import Listener, Policy  # noqa: E402
+from cyclonedds.core import Policy  # noqa: E402
 
 from msg_adapters import messages as mk  # noqa: E402
 from msg_adapters.bag import read_bag  # noqa: E402

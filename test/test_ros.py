@@ -40,8 +40,8 @@ def test_simulator_params_file_is_a_valid_scenario():
     data = yaml.safe_load((ROOT / "config" / "simulator.params.yaml").read_text())
     params = dict(_flatten(data["rail_dyn"]["rail_dyn_simulator"]["ros__parameters"]))
     base = rail_dyn.load_scenario(params["scenario"])
-    known = {p.name for p in scenario_params(base)} | {"scenario", "output_rate_hz", "pace",
-                                                        "record_bag"}
+    known = {p.name for p in scenario_params(base)}
+    known |= {"scenario", "output_rate_hz", "pace", "record_bag"}
     assert set(params) <= known
     sc = rail_dyn.load_scenario(params["scenario"], overrides_from(params, base))
     assert sc.speed_kmh == params["speed_kmh"]

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-import scipy.sparse as sp
 
 from rail_dyn import load_scenario
 from rail_dyn.integrators import to_upper_banded

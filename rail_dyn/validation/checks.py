@@ -222,7 +222,8 @@ def check_cutting_merging() -> Check:
     return Check("cutting and merging vs long fixed track (smooth, 100 km/h)",
                  f"one fixed track of {f.meta['steps']} steps without cuts; peak rail accel. "
                  f"{acc_f / 9.81:.1f} g",
-                 f"{e.meta['cuts']} cuts: max |dF| = {dF * 100:.3f}% of static load; peak rail accel. "
+                 f"{e.meta['cuts']} cuts: max |dF| = {dF * 100:.3f}% of static load; "
+                 f"peak rail accel. "
                  f"{acc_e / 9.81:.1f} g", "|dF| < 1% of static load; accel. < 3x fixed", ok,
                  {"dF": dF, "acc_endless": acc_e, "acc_fixed": acc_f, "cuts": e.meta["cuts"]})
 
@@ -234,7 +235,8 @@ def check_convergence() -> Check:
     p1, p2 = a.peak_contact_force[0], b.peak_contact_force[0]
     err = float(abs(p1 / p2 - 1))
     return Check("time-step convergence (flat impact peak, dt -> dt/2)",
-                 f"dt/2 = {dt / 2:.3g} s: {p2 / 1e3:.2f} kN", f"dt = {dt:.3g} s: {p1 / 1e3:.2f} kN "
+                 f"dt/2 = {dt / 2:.3g} s: {p2 / 1e3:.2f} kN",
+                 f"dt = {dt:.3g} s: {p1 / 1e3:.2f} kN "
                  f"({err * 100:.3f}%)", "0.5%", err < 0.005, {"error": err})
 
 
@@ -305,7 +307,8 @@ def _flat_metrics():
     acc_s = np.abs(s.rail_acceleration[:, 0]).max()
     i_acc = int(np.argmax(acc))
     sensor = np.abs(np.nan_to_num(r["sensor.rail_left_1p2.acceleration"]))
-    return dict(r=r, P0=P0, peak=float(F[:, 0].max()), minimum=float(r.meta["min_contact_force_n"][0]),
+    return dict(r=r, P0=P0, peak=float(F[:, 0].max()),
+                minimum=float(r.meta["min_contact_force_n"][0]),
                 min_overlap=float(r.contact_overlap[:, 0].min()), x_impact=x_imp, sleeper=j,
                 ballast=float(ball[i_ball]), pad=float(pad[i_pad]),
                 dt_track=float(max(abs(r.t[i_ball] - r.t[i_pk]), abs(r.t[i_pad] - r.t[i_pk]))),
@@ -322,7 +325,8 @@ def check_flat_contact_loss() -> Check:
     return Check(f"flat: contact lost, then impact above static load (Fig. 10, "
                  f"{FLAT_SPEED_KMH:g} km/h)",
                  "paper: force drops to zero, wheel separates, impact > static load",
-                 f"min force {m['minimum'] / 1e3:.1f} kN, min overlap {m['min_overlap'] * 1e3:.3f} mm,"
+                 f"min force {m['minimum'] / 1e3:.1f} kN, "
+                 f"min overlap {m['min_overlap'] * 1e3:.3f} mm,"
                  f" peak {m['peak'] / 1e3:.1f} kN = {m['peak'] / m['P0']:.2f} x static",
                  "min = 0, overlap < 0, peak > 1.5 x static", ok)
 
