@@ -102,13 +102,7 @@ class ContactModel:
         surf = self.wheels[i]
         if surf.empty or not surf.near(theta, self.s[-1] / self.R):
             return self.circle_gap
-        R, s = self.R, self.s
-        psi = np.arcsin(s / R)
-        r = R + surf.deviation(theta + psi)
-        for _ in range(2):  # fixed point on the polar ray: s = r(phi) sin(psi)
-            psi = np.arcsin(np.clip(s / r, -1, 1))
-            r = R + surf.deviation(theta + psi)
-        return R - np.sqrt(np.maximum(r**2 - s**2, 0.0))
+        return self.wheel_gap_many(i, np.array([theta]))[0]
 
     def wheel_gap_many(self, i: int, thetas: np.ndarray) -> np.ndarray:
         """:meth:`wheel_gap` for many rolled angles at once: (len(thetas), n)."""

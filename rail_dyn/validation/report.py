@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import load_scenario, receptance, static_equilibrium
-from ..plots import _plt, plot_contact_forces, plot_wheel_response
+from ..plots import _finish, _plt, plot_contact_forces, plot_wheel_response
 from . import checks as ck
 
 
@@ -42,10 +42,7 @@ def fig_steady_160(out: Path) -> Path:
         if a.get_legend_handles_labels()[0]:
             a.legend(fontsize=7, loc="upper right")
     ax[0].set_title("Steady state at 160 km/h (cf. paper Fig. 8)")
-    fig.tight_layout()
-    p = out / "fig08_steady_state_160kmh.png"
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
+    p = _finish(fig, out / "fig08_steady_state_160kmh.png")
     return p
 
 
@@ -61,10 +58,7 @@ def fig_speeds(out: Path) -> Path:
     ax.set_title("Steady-state contact force at several speeds (cf. paper Fig. 9)")
     ax.legend(fontsize=8, ncol=2)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    p = out / "fig09_contact_force_speeds.png"
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
+    p = _finish(fig, out / "fig09_contact_force_speeds.png")
     return p
 
 
@@ -87,10 +81,7 @@ def fig_flat_track(out: Path) -> Path:
         a.grid(alpha=0.3)
     ax[0].legend(fontsize=8)
     ax[0].set_title("Wheel flat: track responses (cf. paper Fig. 10)")
-    fig.tight_layout()
-    p = out / "fig10b_flat_track.png"
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
+    p = _finish(fig, out / "fig10b_flat_track.png")
     return p
 
 
@@ -115,10 +106,7 @@ def fig_receptance(out: Path) -> tuple[Path, dict]:
     ax.set_title("Track point receptance from the FE matrices (40 sleepers)")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3, which="both")
-    fig.tight_layout()
-    p = out / "receptance.png"
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
+    p = _finish(fig, out / "receptance.png")
     return p, data
 
 
@@ -140,10 +128,7 @@ def fig_cutting(out: Path) -> Path:
     for a in ax:
         a.grid(alpha=0.3)
     ax[0].set_title("Cutting and merging vs one long track, smooth, 100 km/h")
-    fig.tight_layout()
-    p = out / "cutting_merging.png"
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
+    p = _finish(fig, out / "cutting_merging.png")
     return p
 
 
