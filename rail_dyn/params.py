@@ -210,18 +210,46 @@ class IntegratorParams:
                                     "(false, as the paper's flow chart)",
                                     source="assumption: halves the lag of the explicit coupling")
 
-    kernel: str = param("auto", choices=("auto", "reference", "compiled"),
-                        doc="stepping kernel: 'reference' NumPy/SciPy, 'compiled' the same "
-                            "algorithm in numba, 'auto' compiled where numba imports",
-                        source="assumption: an implementation choice, not physics; the compiled "
-                               "kernel reproduces the reference to round-off (tests)")
+    kernel: str = param("auto", choices=("auto", "reference", "compiled", "modal"),
+                        doc="stepping kernel: 'reference' NumPy/SciPy; 'compiled' the same "
+                            "algorithm in numba; 'modal' the track in complex modal "
+                            "coordinates, stepped mode by mode (numba, Newmark average "
+                            "acceleration only); 'auto' modal where numba imports and beta, "
+                            "gamma are 1/4, 1/2, else compiled, else reference",
+                        source="assumption: an implementation choice, not physics; compiled "
+                               "reproduces the reference to round-off, modal with all modes "
+                               "too, truncated within the stated tolerances (tests)")
+    modal_cutoff_hz: Optional[float] = param(
+        None, gt=0, unit="Hz", doc="modal kernel: keep the track's undamped modes up to this "
+        "frequency and replace the rest by their static response (residual flexibility); "
+        "null: keep all modes (the reference path's answers to round-off)",
+        source="assumption: a speed/accuracy choice; see docs/performance.md")
+
+    def resolved_kernel(self) -> str:
+        """The kernel 'auto' stands for on this machine."""
+        from .kernels import have_numba
+        if self.kernel != "auto":
+            return self.kernel
+        if not have_numba():
+            return "reference"
+        return "modal" if self._trapezoidal() else "compiled"
+
+    def _trapezoidal(self) -> bool:
+        return abs(self.newmark_beta - 0.25) < 1e-12 and abs(self.newmark_gamma - 0.5) < 1e-12
 
     def check(self, path: str) -> None:
-        if self.kernel == "compiled":
+        if self.kernel in ("compiled", "modal"):
             from .kernels import have_numba
             if not have_numba():
-                raise ScenarioError(f"{path}.kernel: got 'compiled'; numba is not installed "
-                                    f"(pip install numba), allowed here: 'auto', 'reference'")
+                raise ScenarioError(f"{path}.kernel: got {self.kernel!r}; numba is not "
+                                    f"installed (pip install numba), allowed here: 'auto', "
+                                    f"'reference'")
+        if self.kernel == "modal" and not self._trapezoidal():
+            raise ScenarioError(f"{path}.kernel: got 'modal' with newmark_beta "
+                                f"{self.newmark_beta}, newmark_gamma {self.newmark_gamma}; the "
+                                f"modal kernel is the average-acceleration rule (beta 0.25, "
+                                f"gamma 0.5), allowed otherwise: 'auto', 'reference', "
+                                f"'compiled'")
         if self.newmark_beta < 0.25 * (self.newmark_gamma + 0.5) ** 2 - 1e-12:
             raise ScenarioError(f"{path}.newmark_beta: got {self.newmark_beta}; allowed for "
                                 f"unconditional stability: >= (gamma + 1/2)^2 / 4 = "

@@ -66,12 +66,11 @@ class Simulation:
         self.cuts = 0
         self._predict = sc.integrator.contact_predictor
         self._sensor_cache: dict = {}
-        from .kernels import have_numba
-        kernel = sc.integrator.kernel
-        self.kernel = "compiled" if kernel == "compiled" or (kernel == "auto" and have_numba()) \
-            else "reference"
-        if self.kernel == "compiled":
+        self.kernel = sc.integrator.resolved_kernel()
+        if self.kernel in ("compiled", "modal"):
             self._setup_compiled(nm)
+        if self.kernel == "modal":
+            self._setup_modal()
 
     # ------------------------------------------------------------------ state
     @property
@@ -84,6 +83,8 @@ class Simulation:
 
     def _cut_and_merge(self) -> None:
         """Fig. 4: drop the trailing unit, append a new one at the leading end."""
+        if self.kernel == "modal":  # on the physical state, then back to the modal one
+            self.u, self.v = self._md.physical()
         for x in (self.u, self.v, self.a):
             x[:-UNIT_DOFS] = x[UNIT_DOFS:]
         if self.scenario.track.merge_state == "extend":
@@ -97,11 +98,15 @@ class Simulation:
         self.j0 += 1
         self.cuts += 1
         self._sensor_cache.clear()
+        if self.kernel == "modal":
+            self._md.after_shift(self.u, self.v, UNIT_DOFS)
 
     def step(self, n: int = 1) -> None:
         """Advance ``n`` time steps (with the compiled kernel where selected)."""
         if self.kernel == "compiled":
-            self._step_compiled(n)
+            self._step_chunks(n, self._run_compiled)
+        elif self.kernel == "modal":
+            self._step_chunks(n, self._md.run)
         else:
             self._step_reference(n)
 
@@ -126,6 +131,36 @@ class Simulation:
             predict=bool(self._predict), centre=int(sysm.contact.centre))
         self._last_force = np.zeros(4)
         self._last_overlap = np.zeros(4)
+
+    def _setup_modal(self) -> None:
+        from .modal_stepper import ModalStepper
+        self._md = ModalStepper(self)
+
+    def _output_dofs(self) -> np.ndarray:
+        """Track DOFs that :meth:`sample` reads (modal kernel: only these are reconstructed)."""
+        key = ("dofs", self.j0)
+        hit = self._sensor_cache.get(key)
+        if hit is not None:
+            return hit
+        sysm = self.system
+        parts = [self._md.zone]
+        sleeper_sensors = any(s.kind == "sleeper" for s in self.scenario.sensors)
+        if self.scenario.output.sleepers or sleeper_sensors:
+            parts += [sysm.seat_w_dofs.ravel(), sysm.sleeper_w.ravel(),
+                      np.unique(sysm.pad_K.tocoo().col), np.unique(sysm.pad_C.tocoo().col)]
+        for s in self.scenario.sensors:
+            rail = 0 if s.rail == "left" else 1
+            if s.kind == "rail":
+                p = sysm.rail_point(s.chainage_m, rail, self.j0)
+                parts += [] if p is None else [p[0]]
+            elif s.kind == "crib":
+                op = sysm.crib_operator(s.sleeper_index, rail, self.j0)
+                pt = sysm.rail_point((s.sleeper_index + 0.5) * sysm.spacing, rail, self.j0)
+                parts += [] if op is None else [np.flatnonzero(np.any(np.stack(op), 0))]
+                parts += [] if pt is None else [pt[0]]
+        dofs = np.unique(np.concatenate(parts).astype(np.int64))
+        self._sensor_cache[key] = dofs
+        return dofs
 
     @staticmethod
     def _union_csr(M, C) -> dict:
@@ -175,38 +210,42 @@ class Simulation:
                     used = True
         return off, used
 
-    def _step_compiled(self, n: int) -> None:
+    def _run_compiled(self, m: int, off, used: bool) -> None:
         from .kernels.compiled import run_steps
-        sysm = self.system
         kw = self._k
+        run_steps(m, self.step_index, self.u, self.v, self.a, self.uv, self.vv, self.av,
+                  kw["chol"], kw["indptr"], kw["indices"], kw["mvals"], kw["cvals"],
+                  kw["b"], kw["veh_inv"], kw["veh_M"], kw["veh_C"], kw["gravity"], kw["G"],
+                  kw["s"], kw["circle_gap"], off, used, kw["elem_u"], kw["rail_of_wheel"],
+                  kw["pow_h"], kw["x0"], kw["x_offset"], self.system.x_start(self.j0),
+                  kw["h"], kw["V"], kw["dt"], kw["k_spring"], kw["nm"], kw["predict"],
+                  kw["centre"], self.peak_force, self.min_force, self._last_force,
+                  self._last_overlap)
+
+    def _steps_to_next_cut(self, limit: int) -> int:
+        sysm = self.system
+        V, dt = self.scenario.speed, self.dt
+        if self.scenario.track.mode != "endless":
+            return limit
+        c_th = (self.j0 + sysm.n_units / 2) * sysm.spacing  # Fig. 4
+        travel_th = c_th - self.scenario.vehicle_start_m + sysm.half_wheelbase
+        first_cut = int(np.ceil(travel_th / (V * dt))) - 1
+        while first_cut > self.step_index and sysm.shift_due(V * first_cut * dt, self.j0):
+            first_cut -= 1
+        while not sysm.shift_due(V * (first_cut + 1) * dt, self.j0):
+            first_cut += 1
+        return max(1, min(limit, first_cut - self.step_index))
+
+    def _step_chunks(self, n: int, run_chunk) -> None:
+        """Steps in chunks between cuts; ``run_chunk(m, offsets, used)`` steps m times."""
+        sysm = self.system
         V, dt = self.scenario.speed, self.dt
         while n > 0:
             while sysm.shift_due(V * (self.step_index + 1) * dt, self.j0):
                 self._cut_and_merge()
-            m = 1
-            limit = min(n, 2000)
-            if self.scenario.track.mode == "endless":  # steps before the next cut (Fig. 4)
-                c_th = (self.j0 + sysm.n_units / 2) * sysm.spacing
-                travel_th = c_th - self.scenario.vehicle_start_m + sysm.half_wheelbase
-                first_cut = int(np.ceil(travel_th / (V * dt))) - 1
-                while first_cut > self.step_index and sysm.shift_due(V * first_cut * dt,
-                                                                     self.j0):
-                    first_cut -= 1
-                while not sysm.shift_due(V * (first_cut + 1) * dt, self.j0):
-                    first_cut += 1
-                m = max(1, min(limit, first_cut - self.step_index))
-            else:
-                m = limit
+            m = self._steps_to_next_cut(min(n, 2000))
             off, used = self._geometry(self.step_index + 1, m)
-            run_steps(m, self.step_index, self.u, self.v, self.a, self.uv, self.vv, self.av,
-                      kw["chol"], kw["indptr"], kw["indices"], kw["mvals"], kw["cvals"],
-                      kw["b"], kw["veh_inv"], kw["veh_M"],
-                      kw["veh_C"], kw["gravity"], kw["G"], kw["s"], kw["circle_gap"],
-                      off if used else np.zeros((1, 4, kw["s"].size)), used, kw["elem_u"],
-                      kw["rail_of_wheel"], kw["pow_h"], kw["x0"], kw["x_offset"],
-                      sysm.x_start(self.j0), kw["h"], kw["V"], kw["dt"], kw["k_spring"],
-                      kw["nm"], kw["predict"], kw["centre"], self.peak_force, self.min_force,
-                      self._last_force, self._last_overlap)
+            run_chunk(m, off if used else np.zeros((1, 4, sysm.contact.s.size)), used)
             self.step_index += m
             n -= m
         # a contact state for sample(): the force and overlap of the last step as the kernel
@@ -262,6 +301,8 @@ class Simulation:
     def sample(self) -> dict:
         """Outputs at the current time as a dict of scalars and arrays (SI units)."""
         sysm = self.system
+        if self.kernel == "modal":  # the track state where the outputs read it
+            self._md.fill(self._output_dofs(), self.u, self.v, self.a)
         cs = self.contact_state
         dofs, al = cs.centre_view(sysm.contact.centre)
         out = {

@@ -70,6 +70,20 @@ class TrackLayout:
         if np.unique(all_dofs).size != self.n_dof or all_dofs.max() != self.n_dof - 1:
             raise AssertionError("track DOF numbering is not a permutation")
 
+    def mirror(self) -> tuple[np.ndarray, np.ndarray]:
+        """(perm, sign): the left/right mirror image of DOF d is sign[d] * DOF perm[d] (rails
+        and rail seats swap, sleeper node s <-> 6 - s, the sleeper's slope dw/dy changes sign).
+        """
+        perm = np.arange(self.n_dof)
+        sign = np.ones(self.n_dof)
+        perm[self.rail[0].ravel()] = self.rail[1].ravel()
+        perm[self.rail[1].ravel()] = self.rail[0].ravel()
+        for s in range(7):
+            perm[self.sleeper[:, s].ravel()] = self.sleeper[:, 6 - s].ravel()
+        sign[self.sleeper[:, :, 1].ravel()] = -1.0
+        perm[self.psi[:, 0]], perm[self.psi[:, 1]] = self.psi[:, 1], self.psi[:, 0]
+        return perm, sign
+
     def seat_w(self, unit, side):
         return self.sleeper[unit, self.seat_nodes[side], 0]
 

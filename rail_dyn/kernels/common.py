@@ -1,0 +1,113 @@
+"""Pieces of a step shared by the numba kernels: the wheel/rail contact of one wheel and the
+vehicle's Newmark step. Same equations and order of operations as ``contact.py`` and
+``integrators.DenseNewmark`` (the reference path)."""
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True, fastmath=True)
+def first_element(xw, s0, x_start, h, n_el):
+    """The first of the (at most two) rail elements under the sub-springs of a wheel at xw."""
+    e = int(np.floor((xw + s0 - x_start) / h))
+    if e < 0:
+        e = 0
+    if e > n_el - 2:
+        e = n_el - 2
+    return e
+
+
+@njit(cache=True, fastmath=True)
+def wheel_contact(nodal, uw, xw, e_first, s, gap, x_start, h, pow_h, k_spring, centre,
+                  coef, mom, loads):
+    """Sub-spring contact of one wheel (section 2.3, Fig. 5).
+
+    ``nodal`` (2, 4): predicted rail u-DOF values of elements e_first, e_first + 1; ``gap`` (ns,)
+    the wheel gap plus rail depth at each sub-spring. Returns (force, overlap at the centre line)
+    and fills ``loads`` (2, 4) with the consistent nodal loads on those DOFs. The sub-spring
+    loop is branch-free (selects, not jumps) so that it vectorises.
+    """
+    ns = s.shape[0]
+    for qq in range(2):
+        for pp in range(4):
+            c = 0.0
+            for jj in range(4):
+                c += pow_h[pp, jj] * nodal[qq, jj]
+            coef[qq, pp] = c
+    c00, c01, c02, c03 = coef[0, 0], coef[0, 1], coef[0, 2], coef[0, 3]
+    c10, c11, c12, c13 = coef[1, 0], coef[1, 1], coef[1, 2], coef[1, 3]
+    split = e_first + 1.0
+    m00 = m01 = m02 = m03 = m10 = m11 = m12 = m13 = 0.0
+    fw = 0.0
+    for si in range(ns):
+        loc = (xw + s[si] - x_start) / h
+        second = loc >= split
+        xi = 2.0 * (loc - (split if second else split - 1.0)) - 1.0
+        d0 = c10 if second else c00
+        d1 = c11 if second else c01
+        d2 = c12 if second else c02
+        d3 = c13 if second else c03
+        ur = ((d3 * xi + d2) * xi + d1) * xi + d0
+        f = k_spring * max(uw - ur - gap[si], 0.0)
+        fw += f
+        f0 = 0.0 if second else f
+        f1 = f - f0
+        x2 = xi * xi
+        m00 += f0
+        m01 += f0 * xi
+        m02 += f0 * x2
+        m03 += f0 * x2 * xi
+        m10 += f1
+        m11 += f1 * xi
+        m12 += f1 * x2
+        m13 += f1 * x2 * xi
+    mom[0, 0], mom[0, 1], mom[0, 2], mom[0, 3] = m00, m01, m02, m03
+    mom[1, 0], mom[1, 1], mom[1, 2], mom[1, 3] = m10, m11, m12, m13
+    for qq in range(2):
+        for jj in range(4):
+            val = 0.0
+            for pp in range(4):
+                val += mom[qq, pp] * pow_h[pp, jj]
+            loads[qq, jj] = val
+    # the overlap at the centre line (a diagnostic output)
+    loc = (xw + s[centre] - x_start) / h
+    qq = 1 if loc >= split else 0
+    xi = 2.0 * (loc - (e_first + qq)) - 1.0
+    ur = ((coef[qq, 3] * xi + coef[qq, 2]) * xi + coef[qq, 1]) * xi + coef[qq, 0]
+    return fw, uw - ur - gap[centre]
+
+
+@njit(cache=True, fastmath=True)
+def vehicle_step(uv, vv, av, force, gravity, G, veh_inv, veh_M, veh_C, nm, fv, rv):
+    """Newmark step of the 10-DOF vehicle under gravity less the contact forces."""
+    a0, a1, a2, a3, a4, a5, a6, a7 = nm[0], nm[1], nm[2], nm[3], nm[4], nm[5], nm[6], nm[7]
+    for j in range(10):
+        g = gravity[j]
+        for w in range(4):
+            g -= G[w, j] * force[w]
+        fv[j] = g
+    for i in range(10):
+        acc = fv[i]
+        for j in range(10):
+            acc += veh_M[i, j] * (a0 * uv[j] + a2 * vv[j] + a3 * av[j]) \
+                + veh_C[i, j] * (a1 * uv[j] + a4 * vv[j] + a5 * av[j])
+        rv[i] = acc
+    for i in range(10):
+        un = 0.0
+        for j in range(10):
+            un += veh_inv[i, j] * rv[j]
+        an = a0 * (un - uv[i]) - a2 * vv[i] - a3 * av[i]
+        vv[i] += a6 * av[i] + a7 * an
+        uv[i] = un
+        av[i] = an
+
+
+@njit(cache=True, fastmath=True)
+def predicted_wheel(G, w, uv, vv, av, dt, predict):
+    """Contact-point displacement of wheel w at the Newmark-predicted vehicle state."""
+    half = 0.5 * dt * dt
+    uw = 0.0
+    for j in range(10):
+        x = uv[j] + dt * vv[j] + half * av[j] if predict else uv[j]
+        uw += G[w, j] * x
+    return uw

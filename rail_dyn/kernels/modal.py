@@ -1,0 +1,222 @@
+"""The ``modal`` stepping kernel: the track in complex modal coordinates (``modal_track.py``),
+the contact and the vehicle as in the reference step, many steps in one numba loop.
+
+Per step: the predicted rail displacement at the u-DOFs of the elements under each wheel is
+sum_k Re(P[d, k] c_k) with c = pred * eta + pred_b * b_n (the Newmark predictor in modal form)
+plus the residual static response to the last loads; the contact gives the new loads F_n+1 on
+those DOFs, b_n+1 = P^T F_n+1, and every mode steps by eta <- lam eta + mu (b_n + b_n+1). The
+work is a few dot products and one update over the modes: no solve, no sequential recursion,
+so it vectorises. ``P`` holds only the rows of the DOFs the wheels can load (``zone``).
+"""
+
+import numpy as np
+from numba import njit
+
+from .common import first_element, predicted_wheel, vehicle_step, wheel_contact
+
+
+@njit(cache=True, fastmath=True)
+def _dots6(Pr, Pi, z, cr, ci, k0, k1, out):
+    """out[j] = sum_{k0 <= k < k1} Re(P[z_j, k] c_k) for the 6 rows z (one pass)."""
+    z0, z1, z2, z3, z4, z5 = z[0], z[1], z[2], z[3], z[4], z[5]
+    p0 = p1 = p2 = p3 = p4 = p5 = 0.0
+    for k in range(k0, k1):
+        x, y = cr[k], ci[k]
+        p0 += Pr[z0, k] * x - Pi[z0, k] * y
+        p1 += Pr[z1, k] * x - Pi[z1, k] * y
+        p2 += Pr[z2, k] * x - Pi[z2, k] * y
+        p3 += Pr[z3, k] * x - Pi[z3, k] * y
+        p4 += Pr[z4, k] * x - Pi[z4, k] * y
+        p5 += Pr[z5, k] * x - Pi[z5, k] * y
+    out[0], out[1], out[2], out[3], out[4], out[5] = p0, p1, p2, p3, p4, p5
+
+
+@njit(cache=True, fastmath=True)
+def _axpy6(Pr, Pi, z, q, k0, k1, nr, ni):
+    """n_k += sum_j q_j P[z_j, k] for k0 <= k < k1 (one pass)."""
+    z0, z1, z2, z3, z4, z5 = z[0], z[1], z[2], z[3], z[4], z[5]
+    q0, q1, q2, q3, q4, q5 = q[0], q[1], q[2], q[3], q[4], q[5]
+    for k in range(k0, k1):
+        nr[k] += q0 * Pr[z0, k] + q1 * Pr[z1, k] + q2 * Pr[z2, k] + q3 * Pr[z3, k] \
+            + q4 * Pr[z4, k] + q5 * Pr[z5, k]
+        ni[k] += q0 * Pi[z0, k] + q1 * Pi[z1, k] + q2 * Pi[z2, k] + q3 * Pi[z3, k] \
+            + q4 * Pi[z4, k] + q5 * Pi[z5, k]
+
+
+@njit(cache=True, fastmath=True)
+def _six_dofs(elem_u, r, e, dof6):
+    """The 3 nodes' u-DOFs (6) of rail elements e and e + 1 (their middle node shared)."""
+    for jj in range(4):
+        dof6[jj] = elem_u[r, e, jj]
+    dof6[4] = elem_u[r, e + 1, 2]
+    dof6[5] = elem_u[r, e + 1, 3]
+
+
+@njit(cache=True, fastmath=True)
+def _six_loads(loads, q):
+    """Consistent loads of the two elements on their 6 DOFs."""
+    q[0], q[1] = loads[0, 0], loads[0, 1]
+    q[2], q[3] = loads[0, 2] + loads[1, 0], loads[0, 3] + loads[1, 1]
+    q[4], q[5] = loads[1, 2], loads[1, 3]
+
+
+@njit(cache=True, fastmath=True)
+def _update(er, ei, br, bi, nr, ni, lam_r, lam_i, mu_r, mu_i, pred_r, pred_i, predb_r, predb_i,
+            cr, ci, advance):
+    """advance: eta <- lam eta + mu (b_n + b_n+1), b_n <- b_n+1 (held in n); then, for the next
+    step, c = pred eta + pred_b b_n and n = 0. One pass over the modes."""
+    for k in range(er.shape[0]):
+        xr, xi, yr, yi = er[k], ei[k], br[k], bi[k]
+        if advance:
+            sr = yr + nr[k]
+            si = yi + ni[k]
+            yr, yi = nr[k], ni[k]
+            xr, xi = (lam_r[k] * xr - lam_i[k] * xi + mu_r[k] * sr - mu_i[k] * si,
+                      lam_r[k] * xi + lam_i[k] * xr + mu_r[k] * si + mu_i[k] * sr)
+            er[k], ei[k], br[k], bi[k] = xr, xi, yr, yi
+        cr[k] = pred_r[k] * xr - pred_i[k] * xi + predb_r[k] * yr - predb_i[k] * yi
+        ci[k] = pred_r[k] * xi + pred_i[k] * xr + predb_r[k] * yi + predb_i[k] * yr
+        nr[k] = 0.0
+        ni[k] = 0.0
+
+
+@njit(cache=True, fastmath=True)
+def _wheel_rows(elem_u, rail_of_wheel, row_of, x0, travel, x_offset, s0, x_start, h, n_el,
+                ef, dofs, rows):
+    """The first element ``ef`` under each wheel at ``travel``, its 6 u-DOFs and their rows in
+    P; True if any changed. The contact must use this ``ef`` (not a recomputation, which
+    fastmath may round differently at an element boundary)."""
+    changed = False
+    for w in range(4):
+        e_first = first_element(x0 + travel + x_offset[w], s0, x_start, h, n_el)
+        ef[w] = e_first
+        for jj in range(4):
+            d = elem_u[rail_of_wheel[w], e_first, jj]
+            changed = changed or d != dofs[w, jj]
+            dofs[w, jj] = d
+        for jj in range(2):
+            d = elem_u[rail_of_wheel[w], e_first + 1, jj + 2]
+            changed = changed or d != dofs[w, jj + 4]
+            dofs[w, jj + 4] = d
+        for jj in range(6):
+            rows[w, jj] = row_of[dofs[w, jj]]
+    return changed
+
+
+@njit(cache=True, fastmath=True)
+def _read(Pr, Pi, rows, cr, ci, paired, n_sym, vals, anti):
+    """vals[w, j]: the modal part of the predicted rail displacement at wheel w's DOF j."""
+    m = cr.shape[0]
+    if paired:
+        for ax in range(2):
+            wl, wr = 2 * ax, 2 * ax + 1
+            _dots6(Pr, Pi, rows[wl], cr, ci, 0, n_sym, vals[wl])
+            _dots6(Pr, Pi, rows[wl], cr, ci, n_sym, m, anti)
+            for jj in range(6):
+                vals[wr, jj] = vals[wl, jj] - anti[jj]
+                vals[wl, jj] += anti[jj]
+    else:
+        for w in range(4):
+            _dots6(Pr, Pi, rows[w], cr, ci, 0, m, vals[w])
+
+
+@njit(cache=True, fastmath=True)
+def run_steps_modal(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, n_sym,
+                    lam_r, lam_i, mu_r, mu_i, pred_r, pred_i, predb_r, predb_i, zone_of, Rz,
+                    use_residual, prev_dof, prev_val, prev_n, uv, vv, av, veh_inv, veh_M,
+                    veh_C, gravity, G, s, circle_gap, offsets, use_offsets, elem_u,
+                    rail_of_wheel, pow_h, x0, x_offset, x_start, h, V, dt, k_spring, nm,
+                    predict, centre, peak, minf, last_force, last_overlap):
+    """``paired``: a mirror-symmetric track, modes [0, n_sym) symmetric; the two wheels of an
+    axle (0, 1 and 2, 3) stand at the same x, so one pass over the left rail's rows reads both
+    rails (right = symmetric part - antisymmetric part) and loads both."""
+    m = er.shape[0]
+    n_el = elem_u.shape[1]
+    cr = np.empty(m)
+    ci = np.empty(m)
+    nr = np.empty(m)
+    ni = np.empty(m)
+    force = np.zeros(4)
+    coef = np.zeros((2, 4))
+    mom = np.zeros((2, 4))
+    nodal = np.zeros((2, 4))
+    loads = np.zeros((2, 4))
+    ef = np.zeros(4, dtype=np.int64)
+    dofs = np.full((4, 6), -1, dtype=np.int64)
+    rows = np.zeros((4, 6), dtype=np.int64)
+    old_rows = np.zeros((4, 6), dtype=np.int64)
+    vals = np.zeros((4, 6))
+    anti = np.zeros(6)
+    q = np.zeros((4, 6))
+    new_dof = np.zeros(32, dtype=np.int64)
+    new_val = np.zeros(32)
+    fv = np.empty(10)
+    rv = np.empty(10)
+    # the first step's c = pred eta + pred_b b_n and its predicted displacements
+    _update(er, ei, br, bi, nr, ni, lam_r, lam_i, mu_r, mu_i, pred_r, pred_i, predb_r,
+            predb_i, cr, ci, False)
+    _wheel_rows(elem_u, rail_of_wheel, row_of, x0, V * (step0 + 1) * dt, x_offset, s[0],
+                x_start, h, n_el, ef, dofs, rows)
+    _read(Pr, Pi, rows, cr, ci, paired, n_sym, vals, anti)
+    for it in range(k_steps):
+        step = step0 + it + 1
+        travel = V * step * dt
+        if use_residual:  # static response of the truncated modes to the last loads
+            for w in range(4):
+                for jj in range(6):
+                    zj = zone_of[dofs[w, jj]]
+                    acc = 0.0
+                    for ll in range(prev_n[0]):
+                        acc += Rz[zj, zone_of[prev_dof[ll]]] * prev_val[ll]
+                    vals[w, jj] += acc
+        # contact, and the new loads on those DOFs
+        nl = 0
+        for w in range(4):
+            uw = predicted_wheel(G, w, uv, vv, av, dt, predict)
+            xw = x0 + travel + x_offset[w]
+            e_first = ef[w]
+            for jj in range(4):
+                nodal[0, jj] = vals[w, jj]
+                nodal[1, jj] = vals[w, jj + 2]
+            gap = offsets[it, w] if use_offsets else circle_gap
+            fw, ov_c = wheel_contact(nodal, uw, xw, e_first, s, gap, x_start, h, pow_h,
+                                     k_spring, centre, coef, mom, loads)
+            force[w] = fw
+            last_overlap[w] = ov_c
+            _six_loads(loads, q[w])
+            if fw != 0.0:
+                for jj in range(6):
+                    new_dof[nl] = dofs[w, jj]
+                    new_val[nl] = q[w, jj]
+                    nl += 1
+        for ll in range(nl):
+            prev_dof[ll] = new_dof[ll]
+            prev_val[ll] = new_val[ll]
+        prev_n[0] = nl
+        # b_n+1 = P^T F_n+1, eta <- lam eta + mu (b_n + b_n+1), then the next step's reading
+        old_rows[:, :] = rows
+        _wheel_rows(elem_u, rail_of_wheel, row_of, x0, V * (step + 1) * dt, x_offset,
+                    s[0], x_start, h, n_el, ef, dofs, rows)
+        if paired:
+            for ax in range(2):
+                wl, wr = 2 * ax, 2 * ax + 1
+                for jj in range(6):
+                    anti[jj] = q[wl, jj] + q[wr, jj]
+                _axpy6(Pr, Pi, old_rows[wl], anti, 0, n_sym, nr, ni)
+                for jj in range(6):
+                    anti[jj] = q[wl, jj] - q[wr, jj]
+                _axpy6(Pr, Pi, old_rows[wl], anti, n_sym, m, nr, ni)
+        else:
+            for w in range(4):
+                if force[w] != 0.0:
+                    _axpy6(Pr, Pi, old_rows[w], q[w], 0, m, nr, ni)
+        _update(er, ei, br, bi, nr, ni, lam_r, lam_i, mu_r, mu_i, pred_r, pred_i, predb_r,
+                predb_i, cr, ci, True)
+        _read(Pr, Pi, rows, cr, ci, paired, n_sym, vals, anti)
+        vehicle_step(uv, vv, av, force, gravity, G, veh_inv, veh_M, veh_C, nm, fv, rv)
+        for w in range(4):
+            last_force[w] = force[w]
+            if force[w] > peak[w]:
+                peak[w] = force[w]
+            if force[w] < minf[w]:
+                minf[w] = force[w]

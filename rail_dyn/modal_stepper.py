@@ -1,0 +1,188 @@
+"""The ``modal`` kernel's side of a :class:`~rail_dyn.simulation.Simulation`: the modal state
+of the track window, its conversions at cuts, and the track outputs read from it.
+
+The vehicle, the contact geometry, cutting/merging decisions and the output dictionary stay in
+``simulation.py``; this object owns only what differs from the nodal paths.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections import OrderedDict
+
+import numpy as np
+
+from .contact import RAIL_OF_WHEEL
+from .modal_track import DiscreteModal, ModalBasis, modal_basis
+
+__all__ = ["ModalStepper", "wheel_zone"]
+
+_BASES: "OrderedDict[str, ModalBasis]" = OrderedDict()  # decompositions, by matrices + options
+
+
+def _cached_basis(M, C, K, cutoff_hz, zone, mirror) -> ModalBasis:
+    key = hashlib.sha1()
+    for A in (M, C, K):
+        A = A.tocsr()
+        for part in (A.indptr, A.indices, A.data):
+            key.update(np.ascontiguousarray(part).tobytes())
+    key.update(repr(cutoff_hz).encode())
+    key.update(np.asarray(zone, dtype=np.int64).tobytes())
+    k = key.hexdigest()
+    if k not in _BASES:
+        _BASES[k] = modal_basis(M, C, K, cutoff_hz, zone, mirror)
+        while len(_BASES) > 4:
+            _BASES.popitem(last=False)
+    _BASES.move_to_end(k)
+    return _BASES[k]
+
+
+def wheel_zone(system, margin_m: float = 0.1) -> np.ndarray:
+    """DOFs of the rail elements (both rails, all 8 DOFs) the wheels' sub-springs can reach:
+    for the endless track, the wheel positions between two cuts relative to the window; for a
+    fixed track, every rail element."""
+    sc = system.scenario
+    n_el = system.elem_dofs.shape[1]
+    if sc.track.mode != "endless":
+        return np.unique(system.elem_dofs.ravel())
+    a, h, n_u = system.spacing, system.h, system.n_units
+    s = system.contact.s
+    # truck centre relative to the window's first node: [(n/2 - 1/2) a, (n/2 + 1/2) a)
+    wheel_rel = system.half_wheelbase + system.vehicle.x_offset
+    lo = (n_u / 2 - 0.5) * a + wheel_rel.min() + s[0] - margin_m
+    hi = (n_u / 2 + 0.5) * a + wheel_rel.max() + s[-1] + margin_m
+    e = np.arange(max(0, int(np.floor(lo / h))), min(n_el, int(np.ceil(hi / h)) + 1))
+    return np.unique(system.elem_dofs[:, e].ravel())
+
+
+class ModalStepper:
+    def __init__(self, sim):
+        sc = sim.scenario
+        ig = sc.integrator
+        tm = sim.system.track
+        self.sim = sim
+        self.zone = wheel_zone(sim.system)
+        lay = sim.system.layout
+        self.basis = b = _cached_basis(tm.M, tm.C, tm.K, ig.modal_cutoff_hz, self.zone,
+                                       lay.mirror())
+        self.disc = d = DiscreteModal.of(b, sim.dt, bool(sc.integrator.contact_predictor))
+        n = sim.system.layout.n_dof
+        self.n_dof = n
+        self.zone_of = np.full(n, -1, dtype=np.int64)
+        self.zone_of[self.zone] = np.arange(self.zone.size)
+        # rows of P the kernel reads: the zone's, or with a mirror-symmetric track and axles
+        # square to it only the left rail's (the right rail's are +-: symmetric/antisymmetric)
+        x_off = sim.system.vehicle.x_offset
+        self.paired = (b.n_sym is not None and x_off[0] == x_off[1] and x_off[2] == x_off[3]
+                       and list(RAIL_OF_WHEEL) == [0, 1, 0, 1])
+        if self.paired:
+            perm, _ = lay.mirror()
+            left = np.intersect1d(self.zone, lay.rail[0].ravel())
+            row_dofs = left
+            self.row_of = np.full(n, -1, dtype=np.int64)
+            self.row_of[left] = np.arange(left.size)
+            self.row_of[perm[left]] = np.arange(left.size)
+        else:
+            row_dofs = self.zone
+            self.row_of = self.zone_of
+        Pz = b.P[row_dofs]
+        self.Pr, self.Pi = np.ascontiguousarray(Pz.real), np.ascontiguousarray(Pz.imag)
+        self.Rz = (np.ascontiguousarray(b.R[self.zone]) if b.R is not None
+                   else np.zeros((1, 1)))
+        split = (lambda z: (np.ascontiguousarray(z.real), np.ascontiguousarray(z.imag)))
+        self.lam, self.mu = split(d.lam), split(d.mu)
+        self.pred, self.pred_b = split(d.pred), split(d.pred_b)
+        # state: eta of the static deflection, b of the static rail load, those loads
+        cs = sim.contact_state
+        F = cs.rail_load(n)
+        dofs = np.flatnonzero(F)
+        self.prev_dof = np.zeros(32, dtype=np.int64)
+        self.prev_val = np.zeros(32)
+        self.prev_n = np.array([dofs.size], dtype=np.int64)
+        self.prev_dof[:dofs.size], self.prev_val[:dofs.size] = dofs, F[dofs]
+        self._set_state(b.to_modal(sim.u, sim.v))
+        self._rows_cache: dict = {}
+
+    # ---- state
+    def _set_state(self, eta: np.ndarray) -> None:
+        self.er, self.ei = np.ascontiguousarray(eta.real), np.ascontiguousarray(eta.imag)
+        bl = self.basis.input(*self.loads())
+        self.br, self.bi = np.ascontiguousarray(bl.real), np.ascontiguousarray(bl.imag)
+
+    @property
+    def eta(self) -> np.ndarray:
+        return self.er + 1j * self.ei
+
+    @property
+    def b_last(self) -> np.ndarray:
+        return self.br + 1j * self.bi
+
+    def loads(self) -> tuple[np.ndarray, np.ndarray]:
+        k = int(self.prev_n[0])
+        return self.prev_dof[:k].copy(), self.prev_val[:k].copy()
+
+    def physical(self) -> tuple[np.ndarray, np.ndarray]:
+        """Full (u, v) of the modal part (the residual is not state: it follows the loads)."""
+        b = self.basis
+        we = b.weight * self.eta
+        return (b.P @ we).real, (b.P @ (b.s * we)).real
+
+    def after_shift(self, u: np.ndarray, v: np.ndarray, shift: int) -> None:
+        """Project the cut-and-merged physical state back; the last loads move with it."""
+        k = int(self.prev_n[0])
+        self.prev_dof[:k] -= shift
+        if (self.prev_dof[:k] < 0).any():
+            raise RuntimeError("modal kernel: a wheel load left the window at a cut")
+        self._set_state(self.basis.to_modal(u, v))
+        self._rows_cache.clear()
+
+    # ---- stepping
+    def run(self, m: int, off, used: bool) -> None:
+        from .kernels.modal import run_steps_modal
+        sim = self.sim
+        kw = sim._k
+        sysm = sim.system
+        self._check_zone(m)
+        run_steps_modal(m, sim.step_index, self.er, self.ei, self.br, self.bi, self.Pr, self.Pi,
+                        self.row_of, self.paired, int(self.basis.n_sym or 0), self.lam[0],
+                        self.lam[1], self.mu[0], self.mu[1], self.pred[0], self.pred[1],
+                        self.pred_b[0], self.pred_b[1], self.zone_of, self.Rz,
+                        self.basis.R is not None, self.prev_dof, self.prev_val, self.prev_n,
+                        sim.uv, sim.vv, sim.av, kw["veh_inv"], kw["veh_M"], kw["veh_C"],
+                        kw["gravity"], kw["G"], kw["s"], kw["circle_gap"], off, used,
+                        kw["elem_u"], kw["rail_of_wheel"], kw["pow_h"], kw["x0"],
+                        kw["x_offset"], sysm.x_start(sim.j0), kw["h"], kw["V"], kw["dt"],
+                        kw["k_spring"], kw["nm"], kw["predict"], kw["centre"], sim.peak_force,
+                        sim.min_force, sim._last_force, sim._last_overlap)
+
+    def _check_zone(self, m: int) -> None:
+        sim, sysm = self.sim, self.sim.system
+        n_el = sysm.elem_dofs.shape[1]
+        for step in (sim.step_index + 1, sim.step_index + m):
+            x = sysm.wheel_x(sim.scenario.speed * step * sim.dt) - sysm.x_start(sim.j0)
+            e = np.clip(np.floor((x + sysm.contact.s[0]) / sysm.h).astype(np.int64), 0,
+                        n_el - 2)
+            for ee in (e, e + 1):  # the two elements the kernel reads (first_element)
+                if (self.zone_of[sysm.elem_dofs[:, ee].ravel()] < 0).any():
+                    raise RuntimeError("modal kernel: a wheel left the DOFs it was set up "
+                                       "for (the fixed track ends?)")
+
+    # ---- outputs
+    def fill(self, dofs: np.ndarray, u: np.ndarray, v: np.ndarray, a: np.ndarray) -> None:
+        """Write the track state at ``dofs`` into the full-length arrays u, v, a."""
+        b = self.basis
+        hit = self._rows_cache.get(dofs.tobytes())
+        if hit is None:
+            Pd = b.P[dofs]
+            Rd = b.R[dofs] if b.R is not None else None
+            hit = self._rows_cache[dofs.tobytes()] = (Pd, Rd)
+        Pd, Rd = hit
+        eta, bl = self.eta, self.b_last
+        we = b.weight * eta
+        vecs = np.stack([we, b.s * we, b.weight * b.s * (b.s * eta + bl)], 1)
+        out = (Pd @ vecs).real
+        u[dofs], v[dofs], a[dofs] = out[:, 0], out[:, 1], out[:, 2]
+        if Rd is not None:
+            ld, lv = self.loads()
+            if ld.size:
+                u[dofs] += Rd[:, np.searchsorted(b.zone, ld)] @ lv
