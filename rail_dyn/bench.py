@@ -2,7 +2,9 @@
 of the stepping paths, same process, same machine. A measurement, never a test assertion.
 
 Paths: the reference (NumPy/SciPy, banded Cholesky per step) and, where numba imports, the
-compiled kernel (the same algorithm); each case reports both and their ratio.
+compiled kernel (the same algorithm), the modal kernel with all modes (the same step in modal
+coordinates: the default) and truncated at 10 kHz; each case reports all, their ratio to the
+reference and the set-up time (matrices, static equilibrium, modal decomposition).
 """
 
 from __future__ import annotations
@@ -28,9 +30,10 @@ CASES = [("paper 54 km/h smooth", 20, 54.0, False), ("paper 54 km/h flat", 20, 5
          ("window 160, 160 km/h", 160, 160.0, False)]
 
 
-def _with_kernel(kernel: str) -> Callable:
+def _with_kernel(kernel: str, **options) -> Callable:
     def make(sc):
-        return Simulation(replace(sc, integrator=replace(sc.integrator, kernel=kernel)))
+        return Simulation(replace(sc, integrator=replace(sc.integrator, kernel=kernel,
+                                                         **options)))
     return make
 
 
@@ -38,6 +41,12 @@ def _with_kernel(kernel: str) -> Callable:
 PATHS: dict[str, Callable] = {"reference": _with_kernel("reference")}
 if have_numba():
     PATHS["compiled"] = _with_kernel("compiled")
+    PATHS["modal"] = _with_kernel("modal")
+    PATHS["modal 10 kHz"] = _with_kernel("modal", modal_cutoff_hz=10_000.0)
+
+#: largest window a path is benchmarked on: the all-modes decomposition is dense, O(n^3)
+#: (about 1 min at 80 sleepers here, several at 160)
+MAX_WINDOW = {"modal": 80}
 
 
 def _scenario(window: int, speed: float, flat: bool):
@@ -53,26 +62,35 @@ def run_bench(steps: int = 2000, warmup: int = 200, cases=CASES, say=print) -> l
     for label, window, speed, flat in cases:
         row = {"case": label, "window": window, "speed_kmh": speed, "flat": flat}
         for name, factory in PATHS.items():
+            if window > MAX_WINDOW.get(name, window):
+                continue
             sc = _scenario(window, speed, flat)
+            t0 = time.perf_counter()
             sim = factory(sc)
+            setup = time.perf_counter() - t0
             sim.step(warmup)
             t0 = time.perf_counter()
             sim.step(steps)
             wall = time.perf_counter() - t0
-            # memory in a separate, short traced pass (tracing slows stepping several times)
+            # memory in a separate, short traced pass (tracing slows stepping several times),
+            # decomposition included (not taken from the in-process cache)
+            from .modal_stepper import _BASES
+            _BASES.clear()
             tracemalloc.start()
             traced = factory(sc)
             traced.step(min(steps, 200))
             _, peak = tracemalloc.get_traced_memory()
             tracemalloc.stop()
             row[name] = {"steps_per_s": steps / wall, "us_per_step": wall / steps * 1e6,
-                         "rtf": steps * sim.dt / wall, "peak_mib": peak / 2**20}
-        if "reference" in row:
-            for name in PATHS:
-                row[name]["ratio"] = row[name]["steps_per_s"] / row["reference"]["steps_per_s"]
-        say(f"  {label:24s} " + "  ".join(
-            f"{n}: {row[n]['steps_per_s']:9,.0f} steps/s {row[n]['us_per_step']:8.1f} us "
-            f"RTF {row[n]['rtf']:.4f} x{row[n]['ratio']:.2f}" for n in PATHS))
+                         "rtf": steps * sim.dt / wall, "peak_mib": peak / 2**20,
+                         "setup_s": setup}
+        done = [n for n in PATHS if n in row]
+        for name in done:
+            row[name]["ratio"] = row[name]["steps_per_s"] / row["reference"]["steps_per_s"]
+            v = row[name]
+            say(f"  {label:24s} {name:13s} {v['steps_per_s']:9,.0f} steps/s "
+                f"{v['us_per_step']:8.1f} us  RTF {v['rtf']:.4f}  x{v['ratio']:.2f}  "
+                f"set-up {v['setup_s']:.1f} s")
         rows.append(row)
     return rows
 
@@ -83,11 +101,12 @@ def markdown(rows: list[dict], steps: int) -> str:
              f"{steps} timed steps a case after a warm-up, one process, "
              f"max RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB.",
              "", "| case | path | steps/s | us/step | real-time factor | ratio to reference "
-             "| peak traced memory (MiB, build + 200 steps) |", "|---|---|---|---|---|---|---|"]
+             "| set-up (s) | peak traced memory (MiB, build + 200 steps) |",
+             "|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        for n in PATHS:
+        for n in (n for n in PATHS if n in r):
             v = r[n]
             lines.append(f"| {r['case']} | {n} | {v['steps_per_s']:,.0f} | "
                          f"{v['us_per_step']:.1f} | {v['rtf']:.4f} | {v['ratio']:.2f} | "
-                         f"{v['peak_mib']:.1f} |")
+                         f"{v['setup_s']:.1f} | {v['peak_mib']:.1f} |")
     return "\n".join(lines) + "\n"

@@ -17,6 +17,13 @@ from .modal_track import DiscreteModal, ModalBasis, modal_basis
 
 __all__ = ["ModalStepper", "wheel_zone"]
 
+
+class TrackLayoutMirror:
+    """Whether to use the track's left/right mirror symmetry (tests switch it off to run the
+    kernel's path for an asymmetric track)."""
+    enabled = True
+
+
 _BASES: "OrderedDict[str, ModalBasis]" = OrderedDict()  # decompositions, by matrices + options
 
 
@@ -28,6 +35,7 @@ def _cached_basis(M, C, K, cutoff_hz, zone, mirror) -> ModalBasis:
             key.update(np.ascontiguousarray(part).tobytes())
     key.update(repr(cutoff_hz).encode())
     key.update(np.asarray(zone, dtype=np.int64).tobytes())
+    key.update(b"mirror" if mirror is not None else b"plain")
     k = key.hexdigest()
     if k not in _BASES:
         _BASES[k] = modal_basis(M, C, K, cutoff_hz, zone, mirror)
@@ -63,8 +71,8 @@ class ModalStepper:
         self.sim = sim
         self.zone = wheel_zone(sim.system)
         lay = sim.system.layout
-        self.basis = b = _cached_basis(tm.M, tm.C, tm.K, ig.modal_cutoff_hz, self.zone,
-                                       lay.mirror())
+        mirror = lay.mirror() if TrackLayoutMirror.enabled else None
+        self.basis = b = _cached_basis(tm.M, tm.C, tm.K, ig.modal_cutoff_hz, self.zone, mirror)
         self.disc = d = DiscreteModal.of(b, sim.dt, bool(sc.integrator.contact_predictor))
         n = sim.system.layout.n_dof
         self.n_dof = n

@@ -128,9 +128,32 @@ def _family(T, M, C, K, cutoff_hz) -> _Family:
     s, X, real = s_all[pick], X[:, pick], real[pick]
     X[:, real] = X[:, real].real
     s[real] = s[real].real
+    Xt = _normalise(X, s, Cq)
+    return _Family(T=sp.csr_matrix(T), Phi=Phi, Xt=Xt, Cq=Cq, s=s, real=real, w2=w2, M=Mf)
+
+
+def _normalise(X, s, Cq, rtol: float = 1e-8):
+    """Scale eigenvectors to x^T (2 s I + C_q) x = 1. Eigenvalues repeated to ``rtol`` (the
+    window's two ends carry identical local modes) get eigenvectors that the solver need not
+    make orthogonal in x_j^T (C_q + (s_j + s_k) I) x_k: such a cluster is re-diagonalised
+    with a complex-orthogonal basis (Gram matrix G = U D U^T, U^T U = I) first."""
+    X = X.copy()
+    order = np.argsort(s.real, kind="stable")
+    i = 0
+    while i < order.size:
+        j = i + 1
+        while j < order.size and abs(s[order[j]] - s[order[i]]) <= rtol * abs(s[order[i]]):
+            j += 1
+        if j - i > 1:
+            c = order[i:j]
+            Xc = X[:, c]
+            G = Xc.T @ (Cq @ Xc + 2 * s[c].mean() * Xc)
+            _, U = np.linalg.eig(0.5 * (G + G.T))
+            U = U / np.sqrt(np.einsum("ik,ik->k", U, U))
+            X[:, c] = Xc @ U
+        i = j
     norm = np.einsum("ik,ik->k", X, 2 * s * X + Cq @ X)
-    return _Family(T=sp.csr_matrix(T), Phi=Phi, Xt=X / np.sqrt(norm), Cq=Cq, s=s, real=real,
-                   w2=w2, M=Mf)
+    return X / np.sqrt(norm)
 
 
 def modal_basis(M, C, K, cutoff_hz: Optional[float] = None,

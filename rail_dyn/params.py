@@ -214,8 +214,9 @@ class IntegratorParams:
                         doc="stepping kernel: 'reference' NumPy/SciPy; 'compiled' the same "
                             "algorithm in numba; 'modal' the track in complex modal "
                             "coordinates, stepped mode by mode (numba, Newmark average "
-                            "acceleration only); 'auto' modal where numba imports and beta, "
-                            "gamma are 1/4, 1/2, else compiled, else reference",
+                            "acceleration only); 'auto' modal where numba imports, beta, "
+                            "gamma are 1/4, 1/2 and the track is an endless window of at most "
+                            "40 sleepers, else compiled where numba imports, else reference",
                         source="assumption: an implementation choice, not physics; compiled "
                                "reproduces the reference to round-off, modal with all modes "
                                "too, truncated within the stated tolerances (tests)")

@@ -23,7 +23,11 @@ from .statics import StaticState, solve_static
 from .system import CoupledSystem
 from .track import UNIT_DOFS
 
-__all__ = ["Simulation"]
+__all__ = ["Simulation", "AUTO_MODAL_MAX_DOF"]
+
+#: 'auto' uses the modal kernel for endless windows up to this size (40 sleepers): its dense
+#: O(n^3) set-up (1.3 s at 20 sleepers, ~10 s at 40 here) is then repaid within a few metres
+AUTO_MODAL_MAX_DOF = 2000
 
 
 class Simulation:
@@ -67,6 +71,9 @@ class Simulation:
         self._predict = sc.integrator.contact_predictor
         self._sensor_cache: dict = {}
         self.kernel = sc.integrator.resolved_kernel()
+        if sc.integrator.kernel == "auto" and self.kernel == "modal" and (
+                sc.track.mode != "endless" or sysm.layout.n_dof > AUTO_MODAL_MAX_DOF):
+            self.kernel = "compiled"  # the decomposition would cost more than it saves
         if self.kernel in ("compiled", "modal"):
             self._setup_compiled(nm)
         if self.kernel == "modal":

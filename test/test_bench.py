@@ -1,0 +1,19 @@
+"""``rail-dyn bench`` runs every path on a case and writes its table (no timing asserted:
+the numbers are measurements on a shared machine, see docs/performance.md)."""
+
+from rail_dyn.bench import PATHS, markdown, run_bench
+
+
+def test_bench_reports_every_path_with_ratios():
+    lines = []
+    rows = run_bench(steps=20, warmup=5, cases=[("tiny", 12, 54.0, True)], say=lines.append)
+    (row,) = rows
+    assert set(PATHS) <= set(row)
+    for name in PATHS:
+        v = row[name]
+        assert v["steps_per_s"] > 0 and v["us_per_step"] > 0 and v["setup_s"] > 0
+        assert v["peak_mib"] > 0
+    assert row["reference"]["ratio"] == 1.0
+    table = markdown(rows, 20)
+    assert table.count("| tiny |") == len(PATHS)
+    assert len(lines) == len(PATHS)
