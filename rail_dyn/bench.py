@@ -95,9 +95,26 @@ def run_bench(steps: int = 2000, warmup: int = 200, cases=CASES, say=print) -> l
     return rows
 
 
+_INTRO = """# Stepping performance
+
+Made by `rail-dyn bench --steps {steps} --markdown docs/performance.md` (stepping only, no
+output sampling). Paths, same process: **reference** (NumPy/SciPy: one banded Cholesky solve
+a step), **compiled** (the same algorithm in one numba loop), **modal** (the default where
+numba imports: the track window in complex modal coordinates, all modes kept, so the same
+Newmark step in other coordinates; see `rail_dyn/modal_track.py`) and **modal 10 kHz** (modes
+above 10 kHz replaced by their static response, `integrator.modal_cutoff_hz: 10000`). The
+modal set-up (a dense eigendecomposition of each mirror half of the window, O(n^3)) is in the
+set-up column; 'auto' therefore uses it for endless windows up to 40 sleepers. The all-modes
+path is not run above 80 sleepers (set-up of minutes). The machine is shared and noisy:
+compare numbers of one run only.
+
+"""
+
+
 def markdown(rows: list[dict], steps: int) -> str:
     cpu = platform.processor() or platform.machine()
-    lines = [f"Machine: {platform.node()} ({cpu}), Python {platform.python_version()}, "
+    lines = [_INTRO.format(steps=steps).rstrip("\n"), "",
+             f"Machine: {platform.node()} ({cpu}), Python {platform.python_version()}, "
              f"{steps} timed steps a case after a warm-up, one process, "
              f"max RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB.",
              "", "| case | path | steps/s | us/step | real-time factor | ratio to reference "
