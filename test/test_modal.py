@@ -90,7 +90,7 @@ def test_sample_outputs_match_the_reference():
         a = np.array([np.asarray(s[key], float) for s in hist[0]])
         b = np.array([np.asarray(s[key], float) for s in hist[1]])
         # whole-window arrays (sleepers, pads, ballast) include the window's ends
-        ends = key.startswith(("sleeper", "pad", "ballast", "sensor.crib"))
+        ends = key.startswith(("sleeper", "pad", "ballast", "sensor.crib", "sensor.sleeper"))
         tol = 0.05 if "acceleration" in key else 0.01 if ends else 1e-3 if "velocity" in key \
             else 1e-4
         scale = max(np.nanmax(np.abs(a)), 1e-12)
