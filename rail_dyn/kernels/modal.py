@@ -82,13 +82,18 @@ def _update(er, ei, br, bi, nr, ni, lam_r, lam_i, mu_r, mu_i, pred_r, pred_i, pr
 
 @njit(cache=True, fastmath=True)
 def _wheel_rows(elem_u, rail_of_wheel, row_of, x0, travel, x_offset, s0, x_start, h, n_el,
-                ef, dofs, rows):
+                paired, ef, dofs, rows):
     """The first element ``ef`` under each wheel at ``travel``, its 6 u-DOFs and their rows in
-    P; True if any changed. The contact must use this ``ef`` (not a recomputation, which
-    fastmath may round differently at an element boundary)."""
+    P; True if any changed. The contact must use this ``ef``, and with ``paired`` the right
+    wheel of an axle its left wheel's: a recomputation may round differently when a sub-spring
+    sits exactly on an element boundary (it did, at x/h = 44.0: the rows then belonged to
+    another element than the contact's)."""
     changed = False
     for w in range(4):
-        e_first = first_element(x0 + travel + x_offset[w], s0, x_start, h, n_el)
+        if paired and w % 2 == 1:
+            e_first = ef[w - 1]
+        else:
+            e_first = first_element(x0 + travel + x_offset[w], s0, x_start, h, n_el)
         ef[w] = e_first
         for jj in range(4):
             d = elem_u[rail_of_wheel[w], e_first, jj]
@@ -156,7 +161,7 @@ def run_steps_modal(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, n_sy
     _update(er, ei, br, bi, nr, ni, lam_r, lam_i, mu_r, mu_i, pred_r, pred_i, predb_r,
             predb_i, cr, ci, False)
     _wheel_rows(elem_u, rail_of_wheel, row_of, x0, V * (step0 + 1) * dt, x_offset, s[0],
-                x_start, h, n_el, ef, dofs, rows)
+                x_start, h, n_el, paired, ef, dofs, rows)
     _read(Pr, Pi, rows, cr, ci, paired, n_sym, vals, anti)
     for it in range(k_steps):
         step = step0 + it + 1
@@ -196,7 +201,7 @@ def run_steps_modal(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, n_sy
         # b_n+1 = P^T F_n+1, eta <- lam eta + mu (b_n + b_n+1), then the next step's reading
         old_rows[:, :] = rows
         _wheel_rows(elem_u, rail_of_wheel, row_of, x0, V * (step + 1) * dt, x_offset,
-                    s[0], x_start, h, n_el, ef, dofs, rows)
+                    s[0], x_start, h, n_el, paired, ef, dofs, rows)
         if paired:
             for ax in range(2):
                 wl, wr = 2 * ax, 2 * ax + 1
