@@ -84,28 +84,19 @@ def _update(er, ei, br, bi, nr, ni, lam_r, lam_i, mu_r, mu_i, pred_r, pred_i, pr
 def _wheel_rows(elem_u, rail_of_wheel, row_of, x0, travel, x_offset, s0, x_start, h, n_el,
                 paired, ef, dofs, rows):
     """The first element ``ef`` under each wheel at ``travel``, its 6 u-DOFs and their rows in
-    P; True if any changed. The contact must use this ``ef``, and with ``paired`` the right
-    wheel of an axle its left wheel's: a recomputation may round differently when a sub-spring
-    sits exactly on an element boundary (it did, at x/h = 44.0: the rows then belonged to
-    another element than the contact's)."""
-    changed = False
+    P. The contact must use this ``ef``, and with ``paired`` the right wheel of an axle its
+    left wheel's: a recomputation may round differently when a sub-spring sits exactly on an
+    element boundary (it did, at x/h = 44.0: the rows then belonged to another element than
+    the contact's)."""
     for w in range(4):
         if paired and w % 2 == 1:
             e_first = ef[w - 1]
         else:
             e_first = first_element(x0 + travel + x_offset[w], s0, x_start, h, n_el)
         ef[w] = e_first
-        for jj in range(4):
-            d = elem_u[rail_of_wheel[w], e_first, jj]
-            changed = changed or d != dofs[w, jj]
-            dofs[w, jj] = d
-        for jj in range(2):
-            d = elem_u[rail_of_wheel[w], e_first + 1, jj + 2]
-            changed = changed or d != dofs[w, jj + 4]
-            dofs[w, jj + 4] = d
+        _six_dofs(elem_u, rail_of_wheel[w], e_first, dofs[w])
         for jj in range(6):
             rows[w, jj] = row_of[dofs[w, jj]]
-    return changed
 
 
 @njit(cache=True, fastmath=True)
