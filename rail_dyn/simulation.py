@@ -183,39 +183,49 @@ class Simulation:
                 "mvals": mv, "cvals": cv}
 
     def _geometry(self, first_step: int, m: int):
-        """(offsets (m, 4, ns), used): wheel gap + rail depth at every sub-spring of the chunk,
-        or an empty array when no defect comes near (round wheels on smooth rails)."""
+        """(offsets (k, 4, ns), used, k): wheel gap + rail depth at every sub-spring for the
+        first k <= m steps of the chunk. The chunk is cut where a defect comes near or leaves,
+        so that steps with round wheels on smooth rails (used False, no array) are not paid
+        for at the rate of those near a defect."""
         sysm = self.system
         con = sysm.contact
         wheels = [i for i in range(4) if not con.wheels[i].empty]
         rails = [i for i in range(4) if not con.rails[RAIL_OF_WHEEL[i]].empty]
+        empty = np.zeros((0, 4, con.s.size))
         if not wheels and not rails:
-            return np.zeros((0, 4, con.s.size)), False
+            return empty, False, m
         R = self.scenario.vehicle.wheel_radius_m
         steps = first_step + np.arange(m)
         travel = self.scenario.speed * steps * self.dt
-        off = np.broadcast_to(con.circle_gap, (m, 4, con.s.size)).copy()
-        used = False
+        th = travel / R
         half = con.s[-1] / R
+        near = {}
         for i in wheels:
-            surf = con.wheels[i]
-            th = travel / R
-            near = np.array([surf.near(t, half) for t in th])
-            if near.any():
-                off[near, i] = con.wheel_gap_many(i, th[near])
-                used = True
+            near[("w", i)] = np.array([con.wheels[i].near(t, half) for t in th])
+        for i in rails:
+            xw = self.scenario.vehicle_start_m + travel + sysm.vehicle.x_offset[i]
+            lo, hi = xw + con.s[0], xw + con.s[-1]
+            hit = np.zeros(m, dtype=bool)
+            for d in con.rails[RAIL_OF_WHEEL[i]].defects:
+                a, b = d.extent()
+                hit |= (hi >= a) & (lo <= b)
+            near[("r", i)] = hit
+        any_near = np.any(np.stack(list(near.values())), 0)
+        change = np.flatnonzero(any_near != any_near[0])
+        k = int(change[0]) if change.size else m
+        if not any_near[0]:
+            return empty, False, k
+        off = np.broadcast_to(con.circle_gap, (k, 4, con.s.size)).copy()
+        for i in wheels:
+            sel = near[("w", i)][:k]
+            if sel.any():
+                off[sel, i] = con.wheel_gap_many(i, th[:k][sel])
         for i in rails:
             rail = con.rails[RAIL_OF_WHEEL[i]]
-            xw = self.scenario.vehicle_start_m + travel + sysm.vehicle.x_offset[i]
-            lo, hi = xw[0] + con.s[0], xw[-1] + con.s[-1]
-            if not any(not (hi < d.extent()[0] or lo > d.extent()[1]) for d in rail.defects):
-                continue
-            for k in range(m):
-                depth = rail.depth(xw[k] + con.s)
-                if depth.any():
-                    off[k, i] += depth
-                    used = True
-        return off, used
+            xw = self.scenario.vehicle_start_m + travel[:k] + sysm.vehicle.x_offset[i]
+            for j in np.flatnonzero(near[("r", i)][:k]):
+                off[j, i] += rail.depth(xw[j] + con.s)
+        return off, True, k
 
     def _run_compiled(self, m: int, off, used: bool) -> None:
         from .kernels.compiled import run_steps
@@ -251,7 +261,7 @@ class Simulation:
             while sysm.shift_due(V * (self.step_index + 1) * dt, self.j0):
                 self._cut_and_merge()
             m = self._steps_to_next_cut(min(n, 2000))
-            off, used = self._geometry(self.step_index + 1, m)
+            off, used, m = self._geometry(self.step_index + 1, m)
             run_chunk(m, off if used else np.zeros((1, 4, sysm.contact.s.size)), used)
             self.step_index += m
             n -= m
