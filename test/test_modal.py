@@ -134,3 +134,8 @@ def test_auto_picks_the_fastest_available():
     sc = load_scenario("paper_steady_state", {"integrator.newmark_gamma": 0.6,
                                               "integrator.newmark_beta": 0.3025})
     assert sc.integrator.resolved_kernel() == ("compiled" if have_numba() else "reference")
+
+
+def test_cutoff_must_be_positive():
+    with pytest.raises(ScenarioError, match=r"integrator.modal_cutoff_hz: got -5"):
+        load_scenario("paper_steady_state", {"integrator.modal_cutoff_hz": -5.0})
