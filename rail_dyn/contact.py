@@ -107,14 +107,19 @@ class ContactModel:
     def wheel_gap_many(self, i: int, thetas: np.ndarray) -> np.ndarray:
         """:meth:`wheel_gap` for many rolled angles at once: (len(thetas), n)."""
         surf = self.wheels[i]
-        R, s = self.R, self.s[None, :]
+        R, s = self.R, self.s
         th = np.asarray(thetas, dtype=float)[:, None]
-        psi = np.arcsin(s / R)
-        r = R + surf.deviation(th + psi)
-        for _ in range(2):  # fixed point on the polar ray: s = r(phi) sin(psi)
-            psi = np.arcsin(np.clip(s / r, -1, 1))
-            r = R + surf.deviation(th + psi)
-        return R - np.sqrt(np.maximum(r**2 - s**2, 0.0))
+        dev = surf.deviation(th + np.arcsin(s / R)[None, :])
+        gap = np.broadcast_to(R - np.sqrt(np.maximum(R**2 - s**2, 0.0)), dev.shape).copy()
+        # a point where the surface is round stays on its ray: iterate only the others
+        ii, jj = np.nonzero(dev)
+        if ii.size:
+            th_d, s_d, r = th[ii, 0], s[jj], R + dev[ii, jj]
+            for _ in range(2):  # fixed point on the polar ray: s = r(phi) sin(psi)
+                psi = np.arcsin(np.clip(s_d / r, -1, 1))
+                r = R + surf.deviation(th_d + psi)
+            gap[ii, jj] = R - np.sqrt(np.maximum(r**2 - s_d**2, 0.0))
+        return gap
 
     def evaluate(self, x_wheel, theta, u_wheel, u_track, x_start, h, elem_dofs) -> ContactState:
         """Contact of the 4 wheels at ground positions ``x_wheel`` (m) and rolled angles

@@ -278,15 +278,15 @@ class WheelSurface:
         ph = rng.uniform(0, 2 * math.pi, orders.size)
         return (amp[:, None] * np.cos(orders[:, None] * phi[None, :] + ph[:, None])).sum(0)
 
-    def near(self, theta: float, half_angle: float) -> bool:
-        """Whether any defect can touch the contact window theta +- half_angle (rad)."""
-        if self.table is not None:
-            return True
+    def near(self, theta, half_angle: float):
+        """Whether any defect can touch the contact window theta +- half_angle (rad); theta a
+        float (-> bool) or an array of rolled angles (-> bool array)."""
+        th = np.asarray(theta, dtype=float)
+        hit = np.full(th.shape, self.table is not None)
         for d in self.local:
-            gap = (theta - d.first_contact_m / self.R + math.pi) % (2 * math.pi) - math.pi
-            if abs(gap) < half_angle + d.half_length() / self.R:
-                return True
-        return False
+            gap = (th - d.first_contact_m / self.R + math.pi) % (2 * math.pi) - math.pi
+            hit |= np.abs(gap) < half_angle + d.half_length() / self.R
+        return bool(hit) if hit.ndim == 0 else hit
 
     def deviation(self, phi: np.ndarray) -> np.ndarray:
         """Radius deviation dr (m) at material angles phi (rad)."""
@@ -298,12 +298,13 @@ class WheelSurface:
             if isinstance(d, WheelFlat):
                 phi_f = math.asin(d.length_m / (2 * self.R))
                 inside = np.abs(rel) < phi_f
+                rel = rel[inside]  # the flat covers a small arc: evaluate only there
                 if d.shape == "fresh":  # eq. 9: r = R cos(phi_f) / cos(phi)
-                    dr = self.R * math.cos(phi_f) / np.cos(np.where(inside, rel, 0.0)) - self.R
+                    dr = self.R * math.cos(phi_f) / np.cos(rel) - self.R
                 else:  # rounded: depth L^2/(16R), (1 - cos) shape over the same length
                     depth = d.length_m**2 / (16 * self.R)
                     dr = -0.5 * depth * (1 + np.cos(np.pi * rel / phi_f))
-                out += np.where(inside, dr, 0.0)
+                out[inside] += dr
             else:  # shelling cavity
                 u = rel * self.R / d.length_m
                 out -= d.depth_m * _taper_window(u, d.edge_fraction * 1.0)

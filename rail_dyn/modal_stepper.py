@@ -63,7 +63,15 @@ def wheel_zone(system, margin_m: float = 0.1) -> np.ndarray:
     return np.unique(system.elem_dofs[:, e].ravel())
 
 
+#: steps per block of the block kernel (round-off level effect only; 32 measured fastest here)
+BLOCK_STEPS = 32
+#: largest Markov-parameter table of the block kernel, bytes
+BLOCK_TABLE_BYTES = 64 * 2**20
+
+
 class ModalStepper:
+    use_blocks = True  # False: the per-step kernel (tests compare the two)
+
     def __init__(self, sim):
         sc = sim.scenario
         ig = sc.integrator
@@ -110,6 +118,34 @@ class ModalStepper:
         self.prev_dof[:dofs.size], self.prev_val[:dofs.size] = dofs, F[dofs]
         self._set_state(b.to_modal(sim.u, sim.v))
         self._rows_cache: dict = {}
+        self.k_mid = int(b.n_sym) if self.paired else self.er.size // 2
+        self.tables = self._block_tables(BLOCK_STEPS)
+
+    def _block_tables(self, N: int):
+        """Tables of the block kernel (``kernels/modal_block.py``) for blocks of up to N
+        steps, or None where its Markov parameters over all wheel rows would not fit
+        ``BLOCK_TABLE_BYTES`` (a long fixed track: the per-step kernel is used)."""
+        rows = self.Pr.shape[0]
+        if 2 * N * rows * rows * 8 > BLOCK_TABLE_BYTES:
+            return None
+        d = self.disc
+        lam, mu, pred, pred_b = d.lam, d.mu, d.pred, d.pred_b
+        pw = lam[None, :] ** np.arange(N + 1)[:, None]          # lam^l, l = 0..N
+        w = mu[None, :] * (pw[:N] + np.vstack([np.zeros_like(lam), pw[:N - 1]]))  # w_l
+        g = pred[None, :] * w
+        g[0] = pred * mu + pred_b
+        E = pred[None, :] * pw[:N]                                # pred lam^l
+        P = self.Pr + 1j * self.Pi
+        parts = []
+        for k0, k1 in ((0, self.k_mid), (self.k_mid, lam.size)):
+            Ep = E[:, k0:k1].T
+            Wp = w[:, k0:k1]
+            Pp = P[:, k0:k1]
+            H = np.stack([(Pp * g[ll, k0:k1]) @ Pp.T for ll in range(N)]).real
+            parts.append((np.ascontiguousarray(np.vstack([Ep.real, Ep.imag])),
+                          np.ascontiguousarray(np.hstack([Wp.real, Wp.imag])),
+                          np.ascontiguousarray(H)))
+        return (np.ascontiguousarray(pw.real), np.ascontiguousarray(pw.imag)), parts
 
     # ---- state
     def _set_state(self, eta: np.ndarray) -> None:
@@ -145,23 +181,29 @@ class ModalStepper:
         self._rows_cache.clear()
 
     # ---- stepping
-    def run(self, m: int, off, used: bool) -> None:
-        from .kernels.modal import run_steps_modal
+    def run(self, m: int, off, slot) -> None:
         sim = self.sim
         kw = sim._k
         sysm = sim.system
         self._check_zone(m)
-        run_steps_modal(m, sim.step_index, self.er, self.ei, self.br, self.bi, self.Pr, self.Pi,
-                        self.row_of, self.paired, int(self.basis.n_sym or 0), self.lam[0],
-                        self.lam[1], self.mu[0], self.mu[1], self.pred[0], self.pred[1],
-                        self.pred_b[0], self.pred_b[1], self.zone_of, self.Rz,
-                        self.basis.R is not None, self.prev_dof, self.prev_val, self.prev_n,
-                        sim.uv, sim.vv, sim.av, kw["veh_inv"], kw["veh_M"], kw["veh_C"],
-                        kw["gravity"], kw["G"], kw["s"], kw["circle_gap"], off, used,
-                        kw["elem_u"], kw["rail_of_wheel"], kw["pow_h"], kw["x0"],
-                        kw["x_offset"], sysm.x_start(sim.j0), kw["h"], kw["V"], kw["dt"],
-                        kw["k_spring"], kw["nm"], kw["predict"], kw["centre"], sim.peak_force,
-                        sim.min_force, sim._last_force, sim._last_overlap)
+        head = (m, sim.step_index, self.er, self.ei, self.br, self.bi, self.Pr, self.Pi,
+                self.row_of, self.paired)
+        coeffs = (self.lam[0], self.lam[1], self.mu[0], self.mu[1], self.pred[0], self.pred[1],
+                  self.pred_b[0], self.pred_b[1])
+        if self.tables is not None and self.use_blocks:
+            from .kernels.modal_block import run_steps_block as kernel
+            (pw_r, pw_i), ((E0, W0, H0), (E1, W1, H1)) = self.tables
+            head = head + (self.k_mid,) + coeffs + (pw_r, pw_i, E0, E1, W0, W1, H0, H1)
+        else:
+            from .kernels.modal import run_steps_modal as kernel
+            head = head + (int(self.basis.n_sym or 0),) + coeffs
+        kernel(*head, self.zone_of, self.Rz, self.basis.R is not None, self.prev_dof,
+               self.prev_val, self.prev_n, sim.uv, sim.vv, sim.av, kw["veh_inv"], kw["veh_M"],
+               kw["veh_C"], kw["gravity"], kw["G"], kw["s"], kw["circle_gap"], off, slot,
+               kw["elem_u"], kw["rail_of_wheel"], kw["pow_h"], kw["x0"], kw["x_offset"],
+               sysm.x_start(sim.j0), kw["h"], kw["V"], kw["dt"], kw["k_spring"], kw["nm"],
+               kw["predict"], kw["centre"], sim.peak_force, sim.min_force, sim._last_force,
+               sim._last_overlap)
 
     def _check_zone(self, m: int) -> None:
         sim, sysm = self.sim, self.sim.system

@@ -183,17 +183,19 @@ class Simulation:
                 "mvals": mv, "cvals": cv}
 
     def _geometry(self, first_step: int, m: int):
-        """(offsets (k, 4, ns), used, k): wheel gap + rail depth at every sub-spring for the
-        first k <= m steps of the chunk. The chunk is cut where a defect comes near or leaves,
-        so that steps with round wheels on smooth rails (used False, no array) are not paid
-        for at the rate of those near a defect."""
+        """(offsets (k, n, ns), slot (4,), k): wheel gap + rail depth at every sub-spring for
+        the first k <= m steps of the chunk, for the n wheels near a defect (wheel w's are
+        offsets[:, slot[w]]; slot -1: the round-wheel gap on a smooth rail). The chunk is cut
+        where a defect comes near or leaves, so that steps with round wheels on smooth rails
+        are not paid for at the rate of those near a defect."""
         sysm = self.system
         con = sysm.contact
         wheels = [i for i in range(4) if not con.wheels[i].empty]
         rails = [i for i in range(4) if not con.rails[RAIL_OF_WHEEL[i]].empty]
-        empty = np.zeros((0, 4, con.s.size))
+        slot = np.full(4, -1, dtype=np.int64)
+        empty = np.zeros((1, 1, con.s.size))
         if not wheels and not rails:
-            return empty, False, m
+            return empty, slot, m
         R = self.scenario.vehicle.wheel_radius_m
         steps = first_step + np.arange(m)
         travel = self.scenario.speed * steps * self.dt
@@ -201,7 +203,7 @@ class Simulation:
         half = con.s[-1] / R
         near = {}
         for i in wheels:
-            near[("w", i)] = np.array([con.wheels[i].near(t, half) for t in th])
+            near[("w", i)] = con.wheels[i].near(th, half)
         for i in rails:
             xw = self.scenario.vehicle_start_m + travel + sysm.vehicle.x_offset[i]
             lo, hi = xw + con.s[0], xw + con.s[-1]
@@ -214,26 +216,29 @@ class Simulation:
         change = np.flatnonzero(any_near != any_near[0])
         k = int(change[0]) if change.size else m
         if not any_near[0]:
-            return empty, False, k
-        off = np.broadcast_to(con.circle_gap, (k, 4, con.s.size)).copy()
+            return empty, slot, k
+        touched = sorted({i for (_, i), hit in near.items() if hit[:k].any()})
+        slot[touched] = np.arange(len(touched))
+        off = np.broadcast_to(con.circle_gap, (k, len(touched), con.s.size)).copy()
         for i in wheels:
             sel = near[("w", i)][:k]
             if sel.any():
-                off[sel, i] = con.wheel_gap_many(i, th[:k][sel])
+                off[sel, slot[i]] = con.wheel_gap_many(i, th[:k][sel])
         for i in rails:
             rail = con.rails[RAIL_OF_WHEEL[i]]
             xw = self.scenario.vehicle_start_m + travel[:k] + sysm.vehicle.x_offset[i]
-            for j in np.flatnonzero(near[("r", i)][:k]):
-                off[j, i] += rail.depth(xw[j] + con.s)
-        return off, True, k
+            sel = np.flatnonzero(near[("r", i)][:k])
+            if sel.size:
+                off[sel, slot[i]] += rail.depth(xw[sel, None] + con.s[None, :])
+        return off, slot, k
 
-    def _run_compiled(self, m: int, off, used: bool) -> None:
+    def _run_compiled(self, m: int, off, slot) -> None:
         from .kernels.compiled import run_steps
         kw = self._k
         run_steps(m, self.step_index, self.u, self.v, self.a, self.uv, self.vv, self.av,
                   kw["chol"], kw["indptr"], kw["indices"], kw["mvals"], kw["cvals"],
                   kw["b"], kw["veh_inv"], kw["veh_M"], kw["veh_C"], kw["gravity"], kw["G"],
-                  kw["s"], kw["circle_gap"], off, used, kw["elem_u"], kw["rail_of_wheel"],
+                  kw["s"], kw["circle_gap"], off, slot, kw["elem_u"], kw["rail_of_wheel"],
                   kw["pow_h"], kw["x0"], kw["x_offset"], self.system.x_start(self.j0),
                   kw["h"], kw["V"], kw["dt"], kw["k_spring"], kw["nm"], kw["predict"],
                   kw["centre"], self.peak_force, self.min_force, self._last_force,
@@ -254,15 +259,15 @@ class Simulation:
         return max(1, min(limit, first_cut - self.step_index))
 
     def _step_chunks(self, n: int, run_chunk) -> None:
-        """Steps in chunks between cuts; ``run_chunk(m, offsets, used)`` steps m times."""
+        """Steps in chunks between cuts; ``run_chunk(m, offsets, slot)`` steps m times."""
         sysm = self.system
         V, dt = self.scenario.speed, self.dt
         while n > 0:
             while sysm.shift_due(V * (self.step_index + 1) * dt, self.j0):
                 self._cut_and_merge()
             m = self._steps_to_next_cut(min(n, 2000))
-            off, used, m = self._geometry(self.step_index + 1, m)
-            run_chunk(m, off if used else np.zeros((1, 4, sysm.contact.s.size)), used)
+            off, slot, m = self._geometry(self.step_index + 1, m)
+            run_chunk(m, off, slot)
             self.step_index += m
             n -= m
         # a contact state for sample(): the force and overlap of the last step as the kernel

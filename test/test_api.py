@@ -54,7 +54,11 @@ def test_stream_is_a_generator_and_step_wise_matches_run():
     b = Simulation(sc)
     b.step(10 * (len(rest) - 1))
     b.step(a.step_index - b.step_index)
-    assert np.array_equal(rest[-1]["contact_force"], b.sample()["contact_force"])
+    # the same steps in other chunks: equal to round-off (the modal kernel groups the steps
+    # of a chunk into blocks, so its sums are grouped differently; bit-equal on other paths)
+    exact = a.kernel != "modal"
+    fa, fb = rest[-1]["contact_force"], b.sample()["contact_force"]
+    assert np.array_equal(fa, fb) if exact else np.allclose(fa, fb, rtol=1e-12, atol=0)
 
 
 def test_smooth_run_starts_in_equilibrium():

@@ -75,6 +75,34 @@ def test_fixed_track_rail_defect_and_the_general_path(monkeypatch):
 
 
 @needs_numba
+@pytest.mark.parametrize("case", ["mirror", "general + residual"])
+def test_block_kernel_is_the_per_step_kernel(monkeypatch, case):
+    """The block kernel (free response + in-block convolution + block-end update) is the
+    per-step modal recursion reorganised: same forces to round-off, through cuts and wheels
+    crossing elements, on the paired (mirror) and the general path (with the residual
+    flexibility of a truncated basis)."""
+    import rail_dyn.modal_stepper as ms
+    ov = {"speed_kmh": 160.0, "distance_m": 0.9, "output.sleepers": False,
+          "integrator.kernel": "modal"}
+    name = "paper_wheel_flat"
+    if case != "mirror":
+        monkeypatch.setattr(ms.TrackLayoutMirror, "enabled", False)
+        ov["integrator.modal_cutoff_hz"] = 10_000.0
+        name = "crushed_head_right"
+    runs = []
+    for blocks in (False, True):
+        monkeypatch.setattr(ms.ModalStepper, "use_blocks", blocks)
+        sim = Simulation(load_scenario(name, ov))
+        assert (sim._md.tables is not None) and sim._md.paired == (case == "mirror")
+        runs.append((sim.run(every=45), sim))  # chunks of 45 steps: blocks of 32 and 13
+    (a, _), (b, sim) = runs
+    assert a.meta["cuts"] == b.meta["cuts"] > 0
+    assert np.abs(a.contact_force - b.contact_force).max() < 1e-8 * a.contact_force.max()
+    assert np.allclose(a.rail_displacement, b.rail_displacement, rtol=0,
+                       atol=1e-8 * np.abs(a.rail_displacement).max())
+
+
+@needs_numba
 @pytest.mark.slow
 def test_sample_outputs_match_the_reference():
     """Every output of sample() (sleepers, crib circuits, rail sensors) from the modal state,

@@ -4,9 +4,9 @@ Same algorithm: Newmark-predicted contact (Horner on the two rail elements under
 sub-spring forces, consistent nodal loads from force moments), the track's Newmark step with
 the banded Cholesky factor of K_eff (symmetric banded matvecs for M and C in upper LAPACK
 storage), the vehicle's Newmark step. Surface geometry (wheel gap and rail depth at every
-sub-spring) does not depend on the state, so the caller precomputes it for the chunk when a
-defect is near; otherwise the round-wheel gap is used. Cutting and merging stays in Python
-between chunks.
+sub-spring) does not depend on the state, so the caller precomputes it for the chunk, for the
+wheels near a defect (``offsets[:, slot[w]]``; slot -1: the round-wheel gap). Cutting and
+merging stays in Python between chunks.
 """
 
 import numpy as np
@@ -17,7 +17,7 @@ from .common import first_element, predicted_wheel, vehicle_step, wheel_contact
 
 @njit(cache=True, fastmath=True)
 def run_steps(k_steps, step0, u, v, a, uv, vv, av, Ut, indptr, indices, mvals, cvals, b,
-              veh_inv, veh_M, veh_C, gravity, G, s, circle_gap, offsets, use_offsets,
+              veh_inv, veh_M, veh_C, gravity, G, s, circle_gap, offsets, slot,
               elem_u, rail_of_wheel, pow_h, x0, x_offset, x_start, h, V, dt, k_spring,
               nm, predict, centre, peak, minf, last_force, last_overlap):
     n = u.shape[0]
@@ -50,7 +50,7 @@ def run_steps(k_steps, step0, u, v, a, uv, vv, av, Ut, indptr, indices, mvals, c
                 for jj in range(4):
                     d = elem_u[r, e_first + qq, jj]
                     nodal[qq, jj] = u[d] + dt * v[d] + half * a[d] if predict else u[d]
-            gap = offsets[it, w] if use_offsets else circle_gap
+            gap = offsets[it, slot[w]] if slot[w] >= 0 else circle_gap
             fw, ov_c = wheel_contact(nodal, uw, xw, e_first, s, gap, x_start, h, pow_h,
                                      k_spring, centre, coef, mom, loads)
             force[w] = fw

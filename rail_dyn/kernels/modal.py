@@ -120,7 +120,7 @@ def _read(Pr, Pi, rows, cr, ci, paired, n_sym, vals, anti):
 def run_steps_modal(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, n_sym,
                     lam_r, lam_i, mu_r, mu_i, pred_r, pred_i, predb_r, predb_i, zone_of, Rz,
                     use_residual, prev_dof, prev_val, prev_n, uv, vv, av, veh_inv, veh_M,
-                    veh_C, gravity, G, s, circle_gap, offsets, use_offsets, elem_u,
+                    veh_C, gravity, G, s, circle_gap, offsets, slot, elem_u,
                     rail_of_wheel, pow_h, x0, x_offset, x_start, h, V, dt, k_spring, nm,
                     predict, centre, peak, minf, last_force, last_overlap):
     """``paired``: a mirror-symmetric track, modes [0, n_sym) symmetric; the two wheels of an
@@ -174,7 +174,7 @@ def run_steps_modal(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, n_sy
             for jj in range(4):
                 nodal[0, jj] = vals[w, jj]
                 nodal[1, jj] = vals[w, jj + 2]
-            gap = offsets[it, w] if use_offsets else circle_gap
+            gap = offsets[it, slot[w]] if slot[w] >= 0 else circle_gap
             fw, ov_c = wheel_contact(nodal, uw, xw, e_first, s, gap, x_start, h, pow_h,
                                      k_spring, centre, coef, mom, loads)
             force[w] = fw

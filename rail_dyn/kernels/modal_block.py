@@ -1,0 +1,282 @@
+"""The ``modal`` kernel in blocks: the same modal step as ``kernels/modal.py``, reorganised
+so that most of the work over the modes is two matrix products per block of steps.
+
+While the wheels stay on the same rail elements the rows of P they read and load are fixed,
+and over a block of L <= N steps the modal recursion eta <- lam eta + mu (b_n + b_n+1) unrolls
+(exactly, it is linear) into three parts:
+
+* the free response of the block's starting state at the wheel DOFs, every step of the block:
+  one product (rows x modes) @ (modes x N) with E[k, l] = pred_k lam_k^l;
+* the response inside the block to the block's own loads: a short convolution with the
+  Markov parameters H_l = Re(P diag(g_l) P^T) of the wheel rows (12 x 12 per lag, cheap);
+* the state at the block's end: one product (rows x N) @ (N x modes) with the weights
+  w_l = mu (lam^l + lam^(l-1)) of each load in the block.
+
+Per step that is about the arithmetic of the per-step kernel, but in BLAS level 3 instead of
+bandwidth-bound passes over the modes. The contact and the vehicle are stepped as there.
+
+Two mode groups ("parts") are stepped side by side: with the mirror symmetry the symmetric
+and the antisymmetric modes (inputs q_left + q_right and q_left - q_right on the left rail's
+rows of both axles; outputs left = y0 + y1, right = y0 - y1), otherwise two halves of the
+modes with all four wheels' rows (inputs q, outputs y0 + y1).
+
+Derivation (b_j = P^T F_j, zeta = lam eta_0 + mu b_0, step t = 1..L of the block):
+  eta_t = lam^(t-1) zeta + sum_{j=1..t} w_(t-j) b_j,  w_0 = mu, w_l = mu (lam^l + lam^(l-1))
+  y_t = Re(P c_(t-1)), c = pred eta + pred_b b
+      = Re(P (pred eta_0 + pred_b b_0))                              (t = 1)
+      = Re(P pred lam^(t-2) zeta) + sum_{j<t} H_(t-1-j) F_j            (t >= 2)
+  with g_0 = pred mu + pred_b, g_l = pred w_l.
+"""
+
+import numpy as np
+from numba import njit
+
+from .common import first_element, predicted_wheel, vehicle_step, wheel_contact
+from .modal import _six_loads, _wheel_rows
+
+
+@njit(cache=True, fastmath=True)
+def _start_part(k0, k1, er, ei, br, bi, lam_r, lam_i, mu_r, mu_i, pred_r, pred_i, predb_r,
+                predb_i, Pr, Pi, brow, zr, zi, c0r, c0i, Zt, y1):
+    """zeta = lam eta + mu b (kept in zr, zi); y1 = Re(P c_0); Zt = [Re(P zeta), -Im(P zeta)]
+    over the part's modes [k0, k1), rows ``brow``."""
+    mp = k1 - k0
+    for k in range(k0, k1):
+        xr, xi, yr, yi = er[k], ei[k], br[k], bi[k]
+        zr[k] = lam_r[k] * xr - lam_i[k] * xi + mu_r[k] * yr - mu_i[k] * yi
+        zi[k] = lam_r[k] * xi + lam_i[k] * xr + mu_r[k] * yi + mu_i[k] * yr
+        c0r[k] = pred_r[k] * xr - pred_i[k] * xi + predb_r[k] * yr - predb_i[k] * yi
+        c0i[k] = pred_r[k] * xi + pred_i[k] * xr + predb_r[k] * yi + predb_i[k] * yr
+    for r in range(brow.shape[0]):
+        row = brow[r]
+        acc = 0.0
+        for k in range(k0, k1):
+            pr, pi = Pr[row, k], Pi[row, k]
+            acc += pr * c0r[k] - pi * c0i[k]
+            Zt[r, k - k0] = pr * zr[k] - pi * zi[k]
+            Zt[r, mp + k - k0] = -(pr * zi[k] + pi * zr[k])
+        y1[r] = acc
+
+
+@njit(cache=True, fastmath=True)
+def _end_part(k0, k1, L, er, ei, br, bi, zr, zi, pow_r, pow_i, Pr, Pi, brow, G, f_last,
+              dr, di):
+    """eta = lam^(L-1) zeta + sum_r P[r] G[r] (G = F @ W, the block's loads weighted),
+    b = P^T F_L: the part's state at the block's end."""
+    mp = k1 - k0
+    for k in range(k0, k1):
+        dr[k] = 0.0
+        di[k] = 0.0
+        br[k] = 0.0
+        bi[k] = 0.0
+    for r in range(brow.shape[0]):
+        row = brow[r]
+        fl = f_last[r]
+        for k in range(k0, k1):
+            pr, pi = Pr[row, k], Pi[row, k]
+            gr, gi = G[r, k - k0], G[r, mp + k - k0]
+            dr[k] += pr * gr - pi * gi
+            di[k] += pr * gi + pi * gr
+            br[k] += pr * fl
+            bi[k] += pi * fl
+    for k in range(k0, k1):
+        ar, ai = pow_r[L - 1, k], pow_i[L - 1, k]
+        er[k] = ar * zr[k] - ai * zi[k] + dr[k]
+        ei[k] = ar * zi[k] + ai * zr[k] + di[k]
+
+
+@njit(cache=True, fastmath=True)
+def _push12(Ht, f, r0, base, cnt, acc):
+    """acc[base + i] += sum_j Ht[r0 + j, i] f[r0 + j], j < 12, i < cnt (one pass)."""
+    f0, f1, f2, f3, f4, f5 = f[r0], f[r0 + 1], f[r0 + 2], f[r0 + 3], f[r0 + 4], f[r0 + 5]
+    f6, f7, f8, f9, f10, f11 = (f[r0 + 6], f[r0 + 7], f[r0 + 8], f[r0 + 9], f[r0 + 10],
+                                f[r0 + 11])
+    h0, h1, h2, h3, h4, h5 = Ht[r0], Ht[r0 + 1], Ht[r0 + 2], Ht[r0 + 3], Ht[r0 + 4], Ht[r0 + 5]
+    h6, h7, h8, h9, h10, h11 = (Ht[r0 + 6], Ht[r0 + 7], Ht[r0 + 8], Ht[r0 + 9], Ht[r0 + 10],
+                                Ht[r0 + 11])
+    for i in range(cnt):
+        acc[base + i] += (h0[i] * f0 + h1[i] * f1 + h2[i] * f2 + h3[i] * f3 + h4[i] * f4
+                          + h5[i] * f5 + h6[i] * f6 + h7[i] * f7 + h8[i] * f8 + h9[i] * f9
+                          + h10[i] * f10 + h11[i] * f11)
+
+
+@njit(cache=True, fastmath=True)
+def run_steps_block(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, k_mid,
+                    lam_r, lam_i, mu_r, mu_i, pred_r, pred_i, predb_r, predb_i,
+                    pow_r, pow_i, E0, E1, W0, W1, H0, H1,
+                    zone_of, Rz, use_residual, prev_dof, prev_val, prev_n, uv, vv, av, veh_inv,
+                    veh_M, veh_C, gravity, G, s, circle_gap, offsets, slot, elem_u,
+                    rail_of_wheel, pow_h, x0, x_offset, x_start, h, V, dt, k_spring, nm,
+                    predict, centre, peak, minf, last_force, last_overlap):
+    """``k_steps`` steps from ``step0``; same arguments and state as ``run_steps_modal`` plus
+    the block tables (``ModalStepper._block_tables``): pow = lam^l (N + 1, m), E_p (2 m_p, N),
+    W_p (N, 2 m_p), H_p (N, rows, rows) for the two parts [0, k_mid), [k_mid, m)."""
+    m = er.shape[0]
+    N = W0.shape[0]
+    n_el = elem_u.shape[1]
+    R = 12 if paired else 24
+    n_row_wheels = 2 if paired else 4
+    m0, m1 = k_mid, m - k_mid
+    zr = np.empty(m)
+    zi = np.empty(m)
+    c0r = np.empty(m)
+    c0i = np.empty(m)
+    dr = np.empty(m)
+    di = np.empty(m)
+    Zt0 = np.empty((R, 2 * m0))
+    Zt1 = np.empty((R, 2 * m1))
+    G0 = np.empty((R, 2 * m0))
+    G1 = np.empty((R, 2 * m1))
+    Y0 = np.empty((R, N))      # free response, column l: step t = l + 2 of the block
+    Y1 = np.empty((R, N))
+    F0 = np.zeros((R, N))      # the block's loads, column L - t: step t
+    F1 = np.zeros((R, N))
+    HbT = np.zeros((2, R, N * R))  # Markov parameters of the block's rows: [p, in, lag R + out]
+    acc = np.zeros((2, (N + 1) * R))  # the block's loads' response: [p, t R + out]
+    y = np.zeros((2, R))
+    y1 = np.zeros((2, R))
+    f = np.zeros((2, R))
+    brow = np.zeros(R, dtype=np.int64)
+    last_brow = np.full(R, -1, dtype=np.int64)
+    force = np.zeros(4)
+    coef = np.zeros((2, 4))
+    mom = np.zeros((2, 4))
+    nodal = np.zeros((2, 4))
+    loads = np.zeros((2, 4))
+    ef = np.zeros(4, dtype=np.int64)
+    dofs = np.full((4, 6), -1, dtype=np.int64)
+    rows = np.zeros((4, 6), dtype=np.int64)
+    vals = np.zeros((4, 6))
+    q = np.zeros((4, 6))
+    new_dof = np.zeros(32, dtype=np.int64)
+    new_val = np.zeros(32)
+    fv = np.empty(10)
+    rv = np.empty(10)
+    it = 0
+    while it < k_steps:
+        # the block: steps with the same elements under the wheels (at most N)
+        _wheel_rows(elem_u, rail_of_wheel, row_of, x0, V * (step0 + it + 1) * dt, x_offset,
+                    s[0], x_start, h, n_el, paired, ef, dofs, rows)
+        L = 1
+        while L < N and it + L < k_steps:
+            travel_next = V * (step0 + it + L + 1) * dt
+            same = True
+            for w in range(4):
+                if paired and w % 2 == 1:
+                    continue
+                if first_element(x0 + travel_next + x_offset[w], s[0], x_start, h,
+                                 n_el) != ef[w]:
+                    same = False
+            if not same:
+                break
+            L += 1
+        for ww in range(n_row_wheels):
+            w = 2 * ww if paired else ww
+            for jj in range(6):
+                brow[6 * ww + jj] = rows[w, jj]
+        changed = False
+        for r in range(R):
+            if brow[r] != last_brow[r]:
+                changed = True
+        if changed:
+            for rr in range(R):
+                for ll in range(N):
+                    for r in range(R):
+                        HbT[0, rr, ll * R + r] = H0[ll, brow[r], brow[rr]]
+                        HbT[1, rr, ll * R + r] = H1[ll, brow[r], brow[rr]]
+            last_brow[:] = brow
+        # free response of the starting state over the block
+        _start_part(0, k_mid, er, ei, br, bi, lam_r, lam_i, mu_r, mu_i, pred_r, pred_i,
+                    predb_r, predb_i, Pr, Pi, brow, zr, zi, c0r, c0i, Zt0, y1[0])
+        _start_part(k_mid, m, er, ei, br, bi, lam_r, lam_i, mu_r, mu_i, pred_r, pred_i,
+                    predb_r, predb_i, Pr, Pi, brow, zr, zi, c0r, c0i, Zt1, y1[1])
+        np.dot(Zt0, E0, Y0)
+        np.dot(Zt1, E1, Y1)
+        acc[:, :(L + 1) * R] = 0.0
+        F0[:, :] = 0.0
+        F1[:, :] = 0.0
+        for t in range(1, L + 1):
+            step = step0 + it + t
+            travel = V * step * dt
+            for r in range(R):
+                if t == 1:
+                    y[0, r] = y1[0, r]
+                    y[1, r] = y1[1, r]
+                else:
+                    y[0, r] = Y0[r, t - 2] + acc[0, t * R + r]
+                    y[1, r] = Y1[r, t - 2] + acc[1, t * R + r]
+            if paired:
+                for ax in range(2):
+                    for jj in range(6):
+                        a, b = y[0, 6 * ax + jj], y[1, 6 * ax + jj]
+                        vals[2 * ax, jj] = a + b
+                        vals[2 * ax + 1, jj] = a - b
+            else:
+                for w in range(4):
+                    for jj in range(6):
+                        vals[w, jj] = y[0, 6 * w + jj] + y[1, 6 * w + jj]
+            if use_residual:  # static response of the truncated modes to the last loads
+                for w in range(4):
+                    for jj in range(6):
+                        zj = zone_of[dofs[w, jj]]
+                        s_acc = 0.0
+                        for ll in range(prev_n[0]):
+                            s_acc += Rz[zj, zone_of[prev_dof[ll]]] * prev_val[ll]
+                        vals[w, jj] += s_acc
+            nl = 0
+            for w in range(4):
+                uw = predicted_wheel(G, w, uv, vv, av, dt, predict)
+                xw = x0 + travel + x_offset[w]
+                for jj in range(4):
+                    nodal[0, jj] = vals[w, jj]
+                    nodal[1, jj] = vals[w, jj + 2]
+                gap = offsets[it + t - 1, slot[w]] if slot[w] >= 0 else circle_gap
+                fw, ov_c = wheel_contact(nodal, uw, xw, ef[w], s, gap, x_start, h, pow_h,
+                                         k_spring, centre, coef, mom, loads)
+                force[w] = fw
+                last_overlap[w] = ov_c
+                _six_loads(loads, q[w])
+                if fw != 0.0:
+                    for jj in range(6):
+                        new_dof[nl] = dofs[w, jj]
+                        new_val[nl] = q[w, jj]
+                        nl += 1
+            for ll in range(nl):
+                prev_dof[ll] = new_dof[ll]
+                prev_val[ll] = new_val[ll]
+            prev_n[0] = nl
+            # the parts' inputs, stored for the block's end, and pushed to the later steps
+            if paired:
+                for ax in range(2):
+                    for jj in range(6):
+                        a, b = q[2 * ax, jj], q[2 * ax + 1, jj]
+                        f[0, 6 * ax + jj] = a + b
+                        f[1, 6 * ax + jj] = a - b
+            else:
+                for w in range(4):
+                    for jj in range(6):
+                        f[0, 6 * w + jj] = q[w, jj]
+                        f[1, 6 * w + jj] = q[w, jj]
+            for r in range(R):
+                F0[r, L - t] = f[0, r]
+                F1[r, L - t] = f[1, r]
+            # acc[t'] += H_(t'-1-t) f_t for the later steps t' of the block
+            base, cnt = (t + 1) * R, (L - t) * R
+            for p in range(2):
+                for rr in range(0, R, 12):
+                    _push12(HbT[p], f[p], rr, base, cnt, acc[p])
+            vehicle_step(uv, vv, av, force, gravity, G, veh_inv, veh_M, veh_C, nm, fv, rv)
+            for w in range(4):
+                last_force[w] = force[w]
+                if force[w] > peak[w]:
+                    peak[w] = force[w]
+                if force[w] < minf[w]:
+                    minf[w] = force[w]
+        # the state at the block's end
+        np.dot(F0, W0, G0)
+        np.dot(F1, W1, G1)
+        _end_part(0, k_mid, L, er, ei, br, bi, zr, zi, pow_r, pow_i, Pr, Pi, brow, G0, f[0],
+                  dr, di)
+        _end_part(k_mid, m, L, er, ei, br, bi, zr, zi, pow_r, pow_i, Pr, Pi, brow, G1, f[1],
+                  dr, di)
+        it += L
