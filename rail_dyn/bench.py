@@ -52,12 +52,12 @@ MAX_WINDOW = {"modal": 80}
 def _scenario(window: int, speed: float, flat: bool):
     ov = {"speed_kmh": speed, "track.window_sleepers": window, "output.sleepers": False,
           "distance_m": 5.0}
-    if flat:  # the flat reaches the contact during the timed steps
-        return load_scenario("paper_wheel_flat", dict(ov, **{"defects.0.first_contact_m": 0.02}))
+    if flat:  # the flat strikes once in the timed steps (after the warm-up, within 20000)
+        return load_scenario("paper_wheel_flat", dict(ov, **{"defects.0.first_contact_m": 0.5}))
     return load_scenario("paper_steady_state", ov)
 
 
-def run_bench(steps: int = 2000, warmup: int = 200, cases=CASES, say=print) -> list[dict]:
+def run_bench(steps: int = 20_000, warmup: int = 200, cases=CASES, say=print) -> list[dict]:
     rows = []
     for label, window, speed, flat in cases:
         row = {"case": label, "window": window, "speed_kmh": speed, "flat": flat}
@@ -97,25 +97,31 @@ def run_bench(steps: int = 2000, warmup: int = 200, cases=CASES, say=print) -> l
 
 _INTRO = """# Stepping performance
 
-Made by `rail-dyn bench --steps {steps} --markdown docs/performance.md` (stepping only, no
-output sampling). Paths, same process: **reference** (NumPy/SciPy: one banded Cholesky solve
-a step), **compiled** (the same algorithm in one numba loop), **modal** (the default where
-numba imports: the track window in complex modal coordinates, all modes kept, so the same
-Newmark step in other coordinates; see `rail_dyn/modal_track.py`) and **modal 10 kHz** (modes
-above 10 kHz replaced by their static response, `integrator.modal_cutoff_hz: 10000`). The
-modal set-up (a dense eigendecomposition of each mirror half of the window, O(n^3)) is in the
-set-up column; 'auto' therefore uses it for endless windows up to 40 sleepers. The all-modes
-path is not run above 80 sleepers (set-up of minutes). The machine is shared and noisy:
-compare numbers of one run only.
+Made by `rail-dyn bench --steps {steps} --markdown docs/performance.md`: stepping only (no
+output sampling), one process pinned to one CPU with single-threaded BLAS (the machine line
+says so). {steps} steps are about one wheel revolution at the paper's steps (0.15 mm a step at
+both speeds), so in the flat cases the flat strikes once in the timed steps, as it does once a
+revolution in a long run.
+
+Paths, same process: **reference** (NumPy/SciPy: one banded Cholesky solve a step),
+**compiled** (the same algorithm in one numba loop), **modal** (the default where numba
+imports: the track window in complex modal coordinates with all modes kept, i.e. the same
+Newmark step in other coordinates, stepped in blocks of up to 32 steps whose work over the
+modes is two matrix products; `rail_dyn/modal_track.py`, `rail_dyn/kernels/modal_block.py`)
+and **modal 10 kHz** (modes above 10 kHz replaced by their static response,
+`integrator.modal_cutoff_hz: 10000`). The modal set-up (a dense eigendecomposition of each
+mirror half of the window, O(n^3)) is in the set-up column; 'auto' therefore uses it for
+endless windows up to 40 sleepers. The all-modes path is not run above 80 sleepers (set-up of
+minutes). The machine is shared and noisy: compare numbers of one run only.
 
 """
 
 
-def markdown(rows: list[dict], steps: int) -> str:
+def markdown(rows: list[dict], steps: int, pinned: str = "not pinned") -> str:
     cpu = platform.processor() or platform.machine()
     lines = [_INTRO.format(steps=steps).rstrip("\n"), "",
              f"Machine: {platform.node()} ({cpu}), Python {platform.python_version()}, "
-             f"{steps} timed steps a case after a warm-up, one process, "
+             f"{steps} timed steps a case after a warm-up, one process ({pinned}), "
              f"max RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB.",
              "", "| case | path | steps/s | us/step | real-time factor | ratio to reference "
              "| set-up (s) | peak traced memory (MiB, build + 200 steps) |",

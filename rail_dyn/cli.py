@@ -188,12 +188,33 @@ def cmd_recover(args) -> int:
     return 0
 
 
+def _one_core() -> str:
+    """Run this process on one CPU with single-threaded BLAS (the benchmark's claim is per
+    core): re-executes itself once with the thread limits set before NumPy loads, pinned to
+    the CPU it runs on (inherited by every thread it starts)."""
+    import os
+    if os.environ.get("RAIL_DYN_BENCH_CPU"):
+        return os.environ["RAIL_DYN_BENCH_CPU"]
+    if not hasattr(os, "sched_setaffinity"):
+        return "not pinned (no sched_setaffinity here)"
+    cpu = min(os.sched_getaffinity(0))
+    os.sched_setaffinity(0, {cpu})
+    env = dict(os.environ, RAIL_DYN_BENCH_CPU=f"CPU {cpu}, BLAS 1 thread")
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS",
+                "NUMBA_NUM_THREADS"):
+        env[var] = "1"
+    sys.stdout.flush()
+    os.execve(sys.executable, [sys.executable, "-m", "rail_dyn.cli", *sys.argv[1:]], env)
+
+
 def cmd_bench(args) -> int:
     from .bench import markdown, run_bench
-    print(f"stepping benchmark, {args.steps} steps a case (machine noise: rerun to compare)")
+    pinned = _one_core() if not args.all_cores else "all CPUs"
+    print(f"stepping benchmark, {args.steps} steps a case, {pinned} "
+          "(machine noise: rerun to compare)")
     rows = run_bench(steps=args.steps)
     if args.markdown:
-        Path(args.markdown).write_text(markdown(rows, args.steps))
+        Path(args.markdown).write_text(markdown(rows, args.steps, pinned))
         print(f"  wrote {args.markdown}")
     return 0
 
@@ -251,7 +272,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("bag", metavar="BAG_DIR")
     s.set_defaults(func=cmd_recover)
     s = sub.add_parser("bench", help="stepping benchmark: steps/s, us/step, real-time factor")
-    s.add_argument("--steps", type=int, default=2000, help="timed steps a case")
+    s.add_argument("--steps", type=int, default=20_000,
+                   help="timed steps a case (default 20000: one wheel revolution and a bit at "
+                   "the paper's steps, so a flat strikes once, as in a long run)")
+    s.add_argument("--all-cores", action="store_true",
+                   help="do not pin the benchmark to one CPU with single-threaded BLAS")
     s.add_argument("--markdown", metavar="FILE", help="also write the table as markdown")
     s.set_defaults(func=cmd_bench)
     s = sub.add_parser("scenarios", help="list the built-in scenarios")
