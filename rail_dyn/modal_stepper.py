@@ -120,6 +120,9 @@ class ModalStepper:
         self._rows_cache: dict = {}
         self.k_mid = int(b.n_sym) if self.paired else self.er.size // 2
         self.tables = self._block_tables(BLOCK_STEPS)
+        R = 12 if self.paired else 24
+        self._markov = np.zeros((2, R, BLOCK_STEPS * R))  # the block kernel's, between calls
+        self._markov_rows = np.full(R, -1, dtype=np.int64)
 
     def _block_tables(self, N: int):
         """Tables of the block kernel (``kernels/modal_block.py``) for blocks of up to N
@@ -138,11 +141,11 @@ class ModalStepper:
         P = self.Pr + 1j * self.Pi
         parts = []
         for k0, k1 in ((0, self.k_mid), (self.k_mid, lam.size)):
-            Ep = E[:, k0:k1].T
+            Ep = E[:, k0:k1]
             Wp = w[:, k0:k1]
             Pp = P[:, k0:k1]
             H = np.stack([(Pp * g[ll, k0:k1]) @ Pp.T for ll in range(N)]).real
-            parts.append((np.ascontiguousarray(np.vstack([Ep.real, Ep.imag])),
+            parts.append((np.ascontiguousarray(np.hstack([Ep.real, Ep.imag])),
                           np.ascontiguousarray(np.hstack([Wp.real, Wp.imag])),
                           np.ascontiguousarray(H)))
         return (np.ascontiguousarray(pw.real), np.ascontiguousarray(pw.imag)), parts
@@ -193,7 +196,8 @@ class ModalStepper:
         if self.tables is not None and self.use_blocks:
             from .kernels.modal_block import run_steps_block as kernel
             (pw_r, pw_i), ((E0, W0, H0), (E1, W1, H1)) = self.tables
-            head = head + (self.k_mid,) + coeffs + (pw_r, pw_i, E0, E1, W0, W1, H0, H1)
+            head = head + (self.k_mid,) + coeffs + (pw_r, pw_i, E0, E1, W0, W1, H0, H1,
+                                                    self._markov, self._markov_rows)
         else:
             from .kernels.modal import run_steps_modal as kernel
             head = head + (int(self.basis.n_sym or 0),) + coeffs
@@ -222,15 +226,15 @@ class ModalStepper:
         """Write the track state at ``dofs`` into the full-length arrays u, v, a."""
         b = self.basis
         hit = self._rows_cache.get(dofs.tobytes())
-        if hit is None:
+        if hit is None:  # [Re P | Im P] of those rows: Re(P x) in one real product
             Pd = b.P[dofs]
             Rd = b.R[dofs] if b.R is not None else None
-            hit = self._rows_cache[dofs.tobytes()] = (Pd, Rd)
-        Pd, Rd = hit
+            hit = self._rows_cache[dofs.tobytes()] = (np.hstack([Pd.real, Pd.imag]), Rd)
+        PdRI, Rd = hit
         eta, bl = self.eta, self.b_last
         we = b.weight * eta
         vecs = np.stack([we, b.s * we, b.weight * b.s * (b.s * eta + bl)], 1)
-        out = (Pd @ vecs).real
+        out = PdRI @ np.vstack([vecs.real, -vecs.imag])
         u[dofs], v[dofs], a[dofs] = out[:, 0], out[:, 1], out[:, 2]
         if Rd is not None:
             ld, lv = self.loads()

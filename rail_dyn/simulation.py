@@ -151,11 +151,14 @@ class Simulation:
             return hit
         sysm = self.system
         parts = [self._md.zone]
-        sleeper_sensors = any(s.kind == "sleeper" for s in self.scenario.sensors)
-        if self.scenario.output.sleepers or sleeper_sensors:
+        if self.scenario.output.sleepers:
             parts += [sysm.seat_w_dofs.ravel(), sysm.sleeper_w.ravel(),
                       np.unique(sysm.pad_K.tocoo().col), np.unique(sysm.pad_C.tocoo().col)]
         for s in self.scenario.sensors:
+            if s.kind == "sleeper" and 0 <= s.sleeper_index - self.j0 < sysm.n_units:
+                k = s.sleeper_index - self.j0
+                pk, pc = self._pad_rows(k)
+                parts += [sysm.seat_w_dofs[k], pk.indices, pc.indices]
             rail = 0 if s.rail == "left" else 1
             if s.kind == "rail":
                 p = sysm.rail_point(s.chainage_m, rail, self.j0)
@@ -168,6 +171,17 @@ class Simulation:
         dofs = np.unique(np.concatenate(parts).astype(np.int64))
         self._sensor_cache[key] = dofs
         return dofs
+
+    def _pad_rows(self, k: int):
+        """The rows of the pad force operators (pad_K, pad_C) of window unit k (its two rail
+        seats), cached: a sleeper sensor reads only those."""
+        key = ("pad", k)
+        hit = self._sensor_cache.get(key)
+        if hit is None:
+            sysm = self.system
+            hit = self._sensor_cache[key] = (sysm.pad_K[2 * k:2 * k + 2].tocsr(),
+                                             sysm.pad_C[2 * k:2 * k + 2].tocsr())
+        return hit
 
     @staticmethod
     def _union_csr(M, C) -> dict:
@@ -342,9 +356,9 @@ class Simulation:
         }
         n_u = sysm.n_units
         sleeper_sensors = [s for s in self.scenario.sensors if s.kind == "sleeper"]
-        if self.scenario.output.sleepers or sleeper_sensors:
-            pad = (sysm.pad_K @ self.u + sysm.pad_C @ self.v).reshape(n_u, 2)
         if self.scenario.output.sleepers:
+            pad = (sysm.pad_K @ self.u + sysm.pad_C @ self.v).reshape(n_u, 2)
+
             seat = sysm.seat_w_dofs
             out["sleeper_index"] = np.arange(self.j0, self.j0 + n_u)
             out["sleeper_displacement"] = self.u[seat]
@@ -386,7 +400,8 @@ class Simulation:
             k = s.sleeper_index - self.j0
             if 0 <= k < n_u:
                 seat = sysm.seat_w_dofs[k]
-                disp, vel, force = self.u[seat], self.v[seat], pad[k]
+                pk, pc = self._pad_rows(k)
+                disp, vel, force = self.u[seat], self.v[seat], pk @ self.u + pc @ self.v
             else:
                 disp = vel = force = np.full(2, math.nan)
             out[f"sensor.{s.name}.displacement"] = np.asarray(disp, float).copy()

@@ -39,7 +39,7 @@ from .modal import _six_loads, _wheel_rows
 def _start_part(k0, k1, er, ei, br, bi, lam_r, lam_i, mu_r, mu_i, pred_r, pred_i, predb_r,
                 predb_i, Pr, Pi, brow, zr, zi, c0r, c0i, Zt, y1):
     """zeta = lam eta + mu b (kept in zr, zi); y1 = Re(P c_0); Zt = [Re(P zeta), -Im(P zeta)]
-    over the part's modes [k0, k1), rows ``brow``."""
+    over the part's modes [k0, k1), rows ``brow`` (six rows a pass)."""
     mp = k1 - k0
     for k in range(k0, k1):
         xr, xi, yr, yi = er[k], ei[k], br[k], bi[k]
@@ -47,38 +47,74 @@ def _start_part(k0, k1, er, ei, br, bi, lam_r, lam_i, mu_r, mu_i, pred_r, pred_i
         zi[k] = lam_r[k] * xi + lam_i[k] * xr + mu_r[k] * yi + mu_i[k] * yr
         c0r[k] = pred_r[k] * xr - pred_i[k] * xi + predb_r[k] * yr - predb_i[k] * yi
         c0i[k] = pred_r[k] * xi + pred_i[k] * xr + predb_r[k] * yi + predb_i[k] * yr
-    for r in range(brow.shape[0]):
-        row = brow[r]
-        acc = 0.0
+    for g in range(0, brow.shape[0], 6):
+        q0, q1, q2, q3, q4, q5 = brow[g], brow[g + 1], brow[g + 2], brow[g + 3], \
+            brow[g + 4], brow[g + 5]
+        a0 = a1 = a2 = a3 = a4 = a5 = 0.0
         for k in range(k0, k1):
-            pr, pi = Pr[row, k], Pi[row, k]
-            acc += pr * c0r[k] - pi * c0i[k]
-            Zt[r, k - k0] = pr * zr[k] - pi * zi[k]
-            Zt[r, mp + k - k0] = -(pr * zi[k] + pi * zr[k])
-        y1[r] = acc
+            kk = k - k0
+            cr, ci, xr, xi = c0r[k], c0i[k], zr[k], zi[k]
+            pr, pi = Pr[q0, k], Pi[q0, k]
+            a0 += pr * cr - pi * ci
+            Zt[g, kk] = pr * xr - pi * xi
+            Zt[g, mp + kk] = -(pr * xi + pi * xr)
+            pr, pi = Pr[q1, k], Pi[q1, k]
+            a1 += pr * cr - pi * ci
+            Zt[g + 1, kk] = pr * xr - pi * xi
+            Zt[g + 1, mp + kk] = -(pr * xi + pi * xr)
+            pr, pi = Pr[q2, k], Pi[q2, k]
+            a2 += pr * cr - pi * ci
+            Zt[g + 2, kk] = pr * xr - pi * xi
+            Zt[g + 2, mp + kk] = -(pr * xi + pi * xr)
+            pr, pi = Pr[q3, k], Pi[q3, k]
+            a3 += pr * cr - pi * ci
+            Zt[g + 3, kk] = pr * xr - pi * xi
+            Zt[g + 3, mp + kk] = -(pr * xi + pi * xr)
+            pr, pi = Pr[q4, k], Pi[q4, k]
+            a4 += pr * cr - pi * ci
+            Zt[g + 4, kk] = pr * xr - pi * xi
+            Zt[g + 4, mp + kk] = -(pr * xi + pi * xr)
+            pr, pi = Pr[q5, k], Pi[q5, k]
+            a5 += pr * cr - pi * ci
+            Zt[g + 5, kk] = pr * xr - pi * xi
+            Zt[g + 5, mp + kk] = -(pr * xi + pi * xr)
+        y1[g], y1[g + 1], y1[g + 2], y1[g + 3], y1[g + 4], y1[g + 5] = a0, a1, a2, a3, a4, a5
 
 
 @njit(cache=True, fastmath=True)
 def _end_part(k0, k1, L, er, ei, br, bi, zr, zi, pow_r, pow_i, Pr, Pi, brow, G, f_last,
               dr, di):
     """eta = lam^(L-1) zeta + sum_r P[r] G[r] (G = F @ W, the block's loads weighted),
-    b = P^T F_L: the part's state at the block's end."""
+    b = P^T F_L: the part's state at the block's end (six rows a pass)."""
     mp = k1 - k0
-    for k in range(k0, k1):
-        dr[k] = 0.0
-        di[k] = 0.0
-        br[k] = 0.0
-        bi[k] = 0.0
-    for r in range(brow.shape[0]):
-        row = brow[r]
-        fl = f_last[r]
+    for g in range(0, brow.shape[0], 6):
+        q0, q1, q2, q3, q4, q5 = brow[g], brow[g + 1], brow[g + 2], brow[g + 3], \
+            brow[g + 4], brow[g + 5]
+        f0, f1, f2, f3, f4, f5 = f_last[g], f_last[g + 1], f_last[g + 2], f_last[g + 3], \
+            f_last[g + 4], f_last[g + 5]
+        first = g == 0
         for k in range(k0, k1):
-            pr, pi = Pr[row, k], Pi[row, k]
-            gr, gi = G[r, k - k0], G[r, mp + k - k0]
-            dr[k] += pr * gr - pi * gi
-            di[k] += pr * gi + pi * gr
-            br[k] += pr * fl
-            bi[k] += pi * fl
+            kk = k - k0
+            p0r, p0i, p1r, p1i = Pr[q0, k], Pi[q0, k], Pr[q1, k], Pi[q1, k]
+            p2r, p2i, p3r, p3i = Pr[q2, k], Pi[q2, k], Pr[q3, k], Pi[q3, k]
+            p4r, p4i, p5r, p5i = Pr[q4, k], Pi[q4, k], Pr[q5, k], Pi[q5, k]
+            g0r, g1r, g2r = G[g, kk], G[g + 1, kk], G[g + 2, kk]
+            g3r, g4r, g5r = G[g + 3, kk], G[g + 4, kk], G[g + 5, kk]
+            g0i, g1i, g2i = G[g, mp + kk], G[g + 1, mp + kk], G[g + 2, mp + kk]
+            g3i, g4i, g5i = G[g + 3, mp + kk], G[g + 4, mp + kk], G[g + 5, mp + kk]
+            sr = (p0r * g0r - p0i * g0i + p1r * g1r - p1i * g1i + p2r * g2r - p2i * g2i
+                  + p3r * g3r - p3i * g3i + p4r * g4r - p4i * g4i + p5r * g5r - p5i * g5i)
+            si = (p0r * g0i + p0i * g0r + p1r * g1i + p1i * g1r + p2r * g2i + p2i * g2r
+                  + p3r * g3i + p3i * g3r + p4r * g4i + p4i * g4r + p5r * g5i + p5i * g5r)
+            tr = p0r * f0 + p1r * f1 + p2r * f2 + p3r * f3 + p4r * f4 + p5r * f5
+            ti = p0i * f0 + p1i * f1 + p2i * f2 + p3i * f3 + p4i * f4 + p5i * f5
+            if first:
+                dr[k], di[k], br[k], bi[k] = sr, si, tr, ti
+            else:
+                dr[k] += sr
+                di[k] += si
+                br[k] += tr
+                bi[k] += ti
     for k in range(k0, k1):
         ar, ai = pow_r[L - 1, k], pow_i[L - 1, k]
         er[k] = ar * zr[k] - ai * zi[k] + dr[k]
@@ -103,14 +139,16 @@ def _push12(Ht, f, r0, base, cnt, acc):
 @njit(cache=True, fastmath=True)
 def run_steps_block(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, k_mid,
                     lam_r, lam_i, mu_r, mu_i, pred_r, pred_i, predb_r, predb_i,
-                    pow_r, pow_i, E0, E1, W0, W1, H0, H1,
+                    pow_r, pow_i, E0, E1, W0, W1, H0, H1, HbT, last_brow,
                     zone_of, Rz, use_residual, prev_dof, prev_val, prev_n, uv, vv, av, veh_inv,
                     veh_M, veh_C, gravity, G, s, circle_gap, offsets, slot, elem_u,
                     rail_of_wheel, pow_h, x0, x_offset, x_start, h, V, dt, k_spring, nm,
                     predict, centre, peak, minf, last_force, last_overlap):
     """``k_steps`` steps from ``step0``; same arguments and state as ``run_steps_modal`` plus
-    the block tables (``ModalStepper._block_tables``): pow = lam^l (N + 1, m), E_p (2 m_p, N),
-    W_p (N, 2 m_p), H_p (N, rows, rows) for the two parts [0, k_mid), [k_mid, m)."""
+    the block tables (``ModalStepper._block_tables``): pow = lam^l (N + 1, m), E_p and W_p
+    (N, 2 m_p), H_p (N, rows, rows) for the two parts [0, k_mid), [k_mid, m), and the Markov
+    parameters of the last block's rows ``HbT`` (2, R, N R) with those rows ``last_brow``
+    (kept between calls: gathered again only when the wheels reach other elements)."""
     m = er.shape[0]
     N = W0.shape[0]
     n_el = elem_u.shape[1]
@@ -127,17 +165,15 @@ def run_steps_block(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, k_mi
     Zt1 = np.empty((R, 2 * m1))
     G0 = np.empty((R, 2 * m0))
     G1 = np.empty((R, 2 * m1))
-    Y0 = np.empty((R, N))      # free response, column l: step t = l + 2 of the block
-    Y1 = np.empty((R, N))
-    F0 = np.zeros((R, N))      # the block's loads, column L - t: step t
-    F1 = np.zeros((R, N))
-    HbT = np.zeros((2, R, N * R))  # Markov parameters of the block's rows: [p, in, lag R + out]
+    Y0 = np.empty((N, R))      # free response, row l: step t = l + 2 of the block
+    Y1 = np.empty((N, R))
+    F0 = np.zeros((N, R))      # the block's loads, row L - t: step t
+    F1 = np.zeros((N, R))
     acc = np.zeros((2, (N + 1) * R))  # the block's loads' response: [p, t R + out]
     y = np.zeros((2, R))
     y1 = np.zeros((2, R))
     f = np.zeros((2, R))
     brow = np.zeros(R, dtype=np.int64)
-    last_brow = np.full(R, -1, dtype=np.int64)
     force = np.zeros(4)
     coef = np.zeros((2, 4))
     mom = np.zeros((2, 4))
@@ -190,11 +226,10 @@ def run_steps_block(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, k_mi
                     predb_r, predb_i, Pr, Pi, brow, zr, zi, c0r, c0i, Zt0, y1[0])
         _start_part(k_mid, m, er, ei, br, bi, lam_r, lam_i, mu_r, mu_i, pred_r, pred_i,
                     predb_r, predb_i, Pr, Pi, brow, zr, zi, c0r, c0i, Zt1, y1[1])
-        np.dot(Zt0, E0, Y0)
-        np.dot(Zt1, E1, Y1)
+        if L > 1:  # products over the steps of this block only
+            np.dot(E0[:L - 1], Zt0.T, Y0[:L - 1])
+            np.dot(E1[:L - 1], Zt1.T, Y1[:L - 1])
         acc[:, :(L + 1) * R] = 0.0
-        F0[:, :] = 0.0
-        F1[:, :] = 0.0
         for t in range(1, L + 1):
             step = step0 + it + t
             travel = V * step * dt
@@ -203,8 +238,8 @@ def run_steps_block(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, k_mi
                     y[0, r] = y1[0, r]
                     y[1, r] = y1[1, r]
                 else:
-                    y[0, r] = Y0[r, t - 2] + acc[0, t * R + r]
-                    y[1, r] = Y1[r, t - 2] + acc[1, t * R + r]
+                    y[0, r] = Y0[t - 2, r] + acc[0, t * R + r]
+                    y[1, r] = Y1[t - 2, r] + acc[1, t * R + r]
             if paired:
                 for ax in range(2):
                     for jj in range(6):
@@ -258,8 +293,8 @@ def run_steps_block(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, k_mi
                         f[0, 6 * w + jj] = q[w, jj]
                         f[1, 6 * w + jj] = q[w, jj]
             for r in range(R):
-                F0[r, L - t] = f[0, r]
-                F1[r, L - t] = f[1, r]
+                F0[L - t, r] = f[0, r]
+                F1[L - t, r] = f[1, r]
             # acc[t'] += H_(t'-1-t) f_t for the later steps t' of the block
             base, cnt = (t + 1) * R, (L - t) * R
             for p in range(2):
@@ -273,8 +308,8 @@ def run_steps_block(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, k_mi
                 if force[w] < minf[w]:
                     minf[w] = force[w]
         # the state at the block's end
-        np.dot(F0, W0, G0)
-        np.dot(F1, W1, G1)
+        np.dot(F0[:L].T, W0[:L], G0)
+        np.dot(F1[:L].T, W1[:L], G1)
         _end_part(0, k_mid, L, er, ei, br, bi, zr, zi, pow_r, pow_i, Pr, Pi, brow, G0, f[0],
                   dr, di)
         _end_part(k_mid, m, L, er, ei, br, bi, zr, zi, pow_r, pow_i, Pr, Pi, brow, G1, f[1],
