@@ -80,6 +80,7 @@ class ModalStepper:
         self.zone = wheel_zone(sim.system)
         lay = sim.system.layout
         mirror = lay.mirror() if TrackLayoutMirror.enabled else None
+        self.mirror = mirror
         self.basis = b = _cached_basis(tm.M, tm.C, tm.K, ig.modal_cutoff_hz, self.zone, mirror)
         self.disc = d = DiscreteModal.of(b, sim.dt, bool(sc.integrator.contact_predictor))
         n = sim.system.layout.n_dof
@@ -223,19 +224,37 @@ class ModalStepper:
 
     # ---- outputs
     def fill(self, dofs: np.ndarray, u: np.ndarray, v: np.ndarray, a: np.ndarray) -> None:
-        """Write the track state at ``dofs`` into the full-length arrays u, v, a."""
+        """Write the track state at ``dofs`` into the full-length arrays u, v, a. With the
+        mirror halves a DOF and its mirror image come from the same row of P (image =
+        sign x (symmetric part - antisymmetric part)): half the rows for sensors on both
+        rails."""
         b = self.basis
         hit = self._rows_cache.get(dofs.tobytes())
-        if hit is None:  # [Re P | Im P] of those rows: Re(P x) in one real product
-            Pd = b.P[dofs]
+        if hit is None:  # [Re P | Im P] of those rows: Re(P x) in real products
+            if b.n_sym is not None:
+                perm, sign = self.mirror
+                rows = np.unique(np.minimum(dofs, perm[dofs]))
+                cuts = [0, b.n_sym, b.s.size]
+            else:
+                rows, cuts = dofs, [0, b.s.size]
+            Pd = b.P[rows]
+            RI = [np.hstack([Pd[:, i:j].real, Pd[:, i:j].imag]) for i, j in zip(cuts, cuts[1:])]
             Rd = b.R[dofs] if b.R is not None else None
-            hit = self._rows_cache[dofs.tobytes()] = (np.hstack([Pd.real, Pd.imag]), Rd)
-        PdRI, Rd = hit
+            hit = self._rows_cache[dofs.tobytes()] = (rows, cuts, RI, Rd)
+        rows, cuts, RI, Rd = hit
         eta, bl = self.eta, self.b_last
         we = b.weight * eta
         vecs = np.stack([we, b.s * we, b.weight * b.s * (b.s * eta + bl)], 1)
-        out = PdRI @ np.vstack([vecs.real, -vecs.imag])
-        u[dofs], v[dofs], a[dofs] = out[:, 0], out[:, 1], out[:, 2]
+        parts = [A @ np.vstack([vecs[i:j].real, -vecs[i:j].imag])
+                 for A, i, j in zip(RI, cuts, cuts[1:])]
+        if len(parts) == 2:
+            perm, sign = self.mirror
+            img = sign[rows, None] * (parts[0] - parts[1])
+            u[perm[rows]], v[perm[rows]], a[perm[rows]] = img[:, 0], img[:, 1], img[:, 2]
+            out = parts[0] + parts[1]   # written last: a DOF that is its own image
+        else:
+            out = parts[0]
+        u[rows], v[rows], a[rows] = out[:, 0], out[:, 1], out[:, 2]
         if Rd is not None:
             ld, lv = self.loads()
             if ld.size:

@@ -150,7 +150,7 @@ class Simulation:
         if hit is not None:
             return hit
         sysm = self.system
-        parts = [self._md.zone]
+        parts = [np.zeros(0, dtype=np.int64)]  # (the wheels' DOFs are filled apart)
         if self.scenario.output.sleepers:
             parts += [sysm.seat_w_dofs.ravel(), sysm.sleeper_w.ravel(),
                       np.unique(sysm.pad_K.tocoo().col), np.unique(sysm.pad_C.tocoo().col)]
@@ -337,10 +337,11 @@ class Simulation:
     def sample(self) -> dict:
         """Outputs at the current time as a dict of scalars and arrays (SI units)."""
         sysm = self.system
-        if self.kernel == "modal":  # the track state where the outputs read it
-            self._md.fill(self._output_dofs(), self.u, self.v, self.a)
         cs = self.contact_state
         dofs, al = cs.centre_view(sysm.contact.centre)
+        if self.kernel == "modal":  # the track state where the outputs read it
+            self._md.fill(self._output_dofs(), self.u, self.v, self.a)
+            self._md.fill(np.unique(dofs), self.u, self.v, self.a)
         out = {
             "t": self.t,
             "travel": self.travel,
