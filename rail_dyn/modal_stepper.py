@@ -102,7 +102,7 @@ class ModalStepper:
         else:
             row_dofs = self.zone
             self.row_of = self.zone_of
-        Pz = b.P[row_dofs]
+        Pz = b.rows(row_dofs)
         self.Pr, self.Pi = np.ascontiguousarray(Pz.real), np.ascontiguousarray(Pz.imag)
         self.Rz = (np.ascontiguousarray(b.R[self.zone]) if b.R is not None
                    else np.zeros((1, 1)))
@@ -172,8 +172,8 @@ class ModalStepper:
     def physical(self) -> tuple[np.ndarray, np.ndarray]:
         """Full (u, v) of the modal part (the residual is not state: it follows the loads)."""
         b = self.basis
-        we = b.weight * self.eta
-        return (b.P @ we).real, (b.P @ (b.s * we)).real
+        uv = b.physical(self.eta, np.stack([b.weight, b.weight * b.s], 1))
+        return uv[:, 0], uv[:, 1]
 
     def after_shift(self, u: np.ndarray, v: np.ndarray, shift: int) -> None:
         """Project the cut-and-merged physical state back; the last loads move with it."""
@@ -237,7 +237,7 @@ class ModalStepper:
                 cuts = [0, b.n_sym, b.s.size]
             else:
                 rows, cuts = dofs, [0, b.s.size]
-            Pd = b.P[rows]
+            Pd = b.rows(rows)
             RI = [np.hstack([Pd[:, i:j].real, Pd[:, i:j].imag]) for i, j in zip(cuts, cuts[1:])]
             Rd = b.R[dofs] if b.R is not None else None
             hit = self._rows_cache[dofs.tobytes()] = (rows, cuts, RI, Rd)

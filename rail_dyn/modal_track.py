@@ -46,19 +46,23 @@ class _Family:
     real: np.ndarray      # (m,) bool: a real (overdamped) mode
     w2: np.ndarray        # (N,) undamped omega^2 kept
     M: sp.csr_matrix
+    Q: np.ndarray         # (n_f, m) complex: Phi Xt, the family's P in its own coordinates
 
     def to_modal(self, u, v):
-        y, yd = self.T.T @ u, self.T.T @ v
-        q = self.Phi.T @ (self.M @ y)
-        qd = self.Phi.T @ (self.M @ yd)
-        return self.Xt.T @ (self.Cq @ q + qd) + self.s * (self.Xt.T @ q)
+        """eta = X^T (C_q q + q') + s X^T q, (q, q') = Phi^T M_f T^T (u, v): one pass over
+        each dense matrix (two columns)."""
+        qq = self.Phi.T @ (self.M @ (self.T.T @ np.stack([u, v], 1)))
+        x = self.Xt.T @ np.stack([self.Cq @ qq[:, 0] + qq[:, 1], qq[:, 0]], 1)
+        return x[:, 0] + self.s * x[:, 1]
 
 
 @dataclass
 class ModalBasis:
+    """P (n x m complex: u = sum_k w_k Re(P[:, k] eta_k), b = P^T F) is held per family as
+    T_f Q_f (with the mirror halves each DOF's row is a row of one Q_f, +-1/sqrt 2): rows
+    are built on demand (``rows``), the whole state in one pass (``physical``)."""
     s: np.ndarray         # (m,) complex eigenvalues kept (one of each conjugate pair), 1/s
     weight: np.ndarray    # (m,) 2 for a conjugate pair, 1 for a real mode
-    P: np.ndarray         # (n, m) complex: u = sum_k w_k Re(P[:, k] eta_k), b = P^T F
     families: list
     n_sym: Optional[int]  # mirror-symmetric track: modes [0, n_sym) symmetric, rest antisym.
     zone: np.ndarray      # DOFs with residual flexibility (where the wheels load the rail)
@@ -70,6 +74,25 @@ class ModalBasis:
     def n_modes(self) -> int:
         return self.s.size
 
+    def rows(self, dofs: np.ndarray) -> np.ndarray:
+        """P[dofs] (len(dofs), m)."""
+        dofs = np.asarray(dofs, dtype=np.int64)
+        return np.hstack([(f.T[dofs] @ f.Q) for f in self.families])
+
+    @property
+    def P(self) -> np.ndarray:
+        """The whole (n, m) P (tests and small windows; the kernels use ``rows``)."""
+        return self.rows(np.arange(self.families[0].T.shape[0]))
+
+    def physical(self, eta: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """Re(P (cols * eta)) for each column of ``cols`` (m, c): (n, c), one pass over Q."""
+        out, k0 = 0.0, 0
+        for f in self.families:
+            k1 = k0 + f.s.size
+            out = out + f.T @ (f.Q @ (cols[k0:k1] * eta[k0:k1, None])).real
+            k0 = k1
+        return out
+
     # ---- physical <-> modal (used at cuts, at the start and for outputs)
     def to_modal(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
         """eta of the track state (u, v) projected on the kept modes (eta = X^T A_s y)."""
@@ -77,7 +100,7 @@ class ModalBasis:
 
     def input(self, dofs: np.ndarray, values: np.ndarray) -> np.ndarray:
         """Modal input b = P^T F of loads at ``dofs``."""
-        return values @ self.P[dofs] if len(dofs) else np.zeros(self.n_modes, complex)
+        return values @ self.rows(dofs) if len(dofs) else np.zeros(self.n_modes, complex)
 
 
 def mirror_subspaces(M, C, K, perm, sign, rtol: float = 1e-12):
@@ -129,7 +152,8 @@ def _family(T, M, C, K, cutoff_hz) -> _Family:
     X[:, real] = X[:, real].real
     s[real] = s[real].real
     Xt = _normalise(X, s, Cq)
-    return _Family(T=sp.csr_matrix(T), Phi=Phi, Xt=Xt, Cq=Cq, s=s, real=real, w2=w2, M=Mf)
+    return _Family(T=sp.csr_matrix(T), Phi=Phi, Xt=Xt, Cq=Cq, s=s, real=real, w2=w2, M=Mf,
+                   Q=Phi @ Xt)
 
 
 def _normalise(X, s, Cq, rtol: float = 1e-8):
@@ -169,7 +193,6 @@ def modal_basis(M, C, K, cutoff_hz: Optional[float] = None,
     fams = [_family(T, M, C, K, cutoff_hz) for T in Ts]
     s = np.concatenate([f.s for f in fams])
     weight = np.concatenate([np.where(f.real, 1.0, 2.0) for f in fams])
-    P = np.hstack([f.T @ (f.Phi @ f.Xt) for f in fams])
     zone = np.arange(n) if zone is None else np.unique(np.asarray(zone, dtype=np.int64))
     N = sum(f.w2.size for f in fams)
     R = None
@@ -180,7 +203,7 @@ def modal_basis(M, C, K, cutoff_hz: Optional[float] = None,
         for f in fams:
             TPhi = f.T @ f.Phi
             R -= TPhi @ (TPhi[zone].T / f.w2[:, None])
-    return ModalBasis(s=s, weight=weight, P=P, families=fams,
+    return ModalBasis(s=s, weight=weight, families=fams,
                       n_sym=fams[0].s.size if halves is not None else None, zone=zone, R=R,
                       n_undamped=N, cutoff_hz=cutoff_hz)
 

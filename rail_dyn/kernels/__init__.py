@@ -1,6 +1,8 @@
-"""Stepping kernels: the reference NumPy/SciPy step lives in ``simulation.py``; ``compiled``
-is the same algorithm (same equations, same order of operations up to round-off) in one
-numba-compiled loop, used where numba imports (``integrator.kernel: auto``)."""
+"""Stepping kernels (numba). The reference NumPy/SciPy step lives in ``simulation.py``;
+``compiled`` is the same algorithm (same equations, same order of operations up to round-off)
+in one numba loop; ``modal_block`` (the default under ``integrator.kernel: auto``) and
+``modal`` step the track in modal coordinates (``modal_track.py``), in blocks of steps and
+step by step; ``common`` holds the contact and vehicle pieces they share."""
 
 import importlib.util
 

@@ -7,6 +7,9 @@ plus the residual static response to the last loads; the contact gives the new l
 those DOFs, b_n+1 = P^T F_n+1, and every mode steps by eta <- lam eta + mu (b_n + b_n+1). The
 work is a few dot products and one update over the modes: no solve, no sequential recursion,
 so it vectorises. ``P`` holds only the rows of the DOFs the wheels can load (``zone``).
+
+``modal_block.py`` is the same recursion in blocks of steps (the default); this one is kept
+for tracks whose block tables would be too large (a long fixed track) and as its check.
 """
 
 import numpy as np
