@@ -79,11 +79,9 @@ def cmd_simulate(args) -> int:
 
 def cmd_run(args) -> int:
     """The service core without ROS: the same messages the node publishes, into a bag."""
-    import signal
-
     from msg_adapters.bag import BagWriter
 
-    from .sim_service import SimulatorService
+    from .sim_service import SimulatorService, StopOnSignal
     sc = load_scenario(args.scenario, parse_sets(args.set))
     svc = SimulatorService(sc, namespace=args.namespace, output_rate_hz=args.rate)
     if args.out is None and args.transport != "dds":
@@ -99,19 +97,20 @@ def cmd_run(args) -> int:
         print(f"  dds: ROS_DOMAIN_ID {domain_id()}, discovery range {discovery_range()}",
               flush=True)
 
-    def on_term(signum, frame):  # SIGTERM -> the same clean close as Ctrl-C
-        raise KeyboardInterrupt
-    # SIGINT too: a shell starts background jobs with SIGINT ignored, and Python keeps that
-    signal.signal(signal.SIGTERM, on_term)
-    signal.signal(signal.SIGINT, on_term)
+    stop = StopOnSignal()  # Ctrl-C / SIGTERM: stop at the next sample, close the bag
     print(f"{sc.name}: V = {sc.speed_kmh:g} km/h, dt = {svc.sim.dt:.4g} s, outputs every "
           f"{svc.every} steps ({1 / (svc.every * svc.sim.dt):,.0f} Hz), {len(svc.topics)} topics"
           f" -> {args.out or ''} {'(live over DDS)' if args.transport == 'dds' else ''}",
           flush=True)
     progress = Progress("  running", sys.stderr.isatty() or args.progress)
     try:
-        summ = svc.run(sinks, pace=args.pace, progress=progress)
-    except KeyboardInterrupt:
+        summ = svc.run(sinks, pace=args.pace, progress=progress, should_stop=stop)
+    except KeyboardInterrupt:  # a second signal: stopped at once
+        what = (f"bag closed in {args.out} (if it ends short of its last messages, "
+                f"`rail-dyn recover` rewrites it complete)" if bag else "stopped")
+        print(f"\ninterrupted again at t = {svc.sim.t:.6f} s: {what}", file=sys.stderr)
+        return 130
+    if summ.stopped_early:
         what = (f"bag closed and complete ({bag.message_count} messages) in {args.out}"
                 if bag else "stopped")
         print(f"\ninterrupted at t = {svc.sim.t:.6f} s: {what}", file=sys.stderr)

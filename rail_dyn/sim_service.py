@@ -10,6 +10,7 @@ transport all drive this same loop, so they publish and record the same messages
 from __future__ import annotations
 
 import math
+import signal
 import time
 from dataclasses import dataclass
 from typing import Callable, Optional, Sequence
@@ -22,7 +23,26 @@ from .errors import ScenarioError
 from .scenario import Scenario
 from .simulation import Simulation
 
-__all__ = ["SimulatorService", "RunSummary", "sleeper_channel_names"]
+__all__ = ["SimulatorService", "RunSummary", "StopOnSignal", "sleeper_channel_names"]
+
+
+class StopOnSignal:
+    """SIGINT and SIGTERM ask a run to stop at the next sample (use as ``should_stop``): a
+    signal raised as KeyboardInterrupt can land inside a bag writer while it writes a chunk,
+    and that chunk is lost. A second signal stops at once (KeyboardInterrupt)."""
+
+    def __init__(self, signals=(signal.SIGINT, signal.SIGTERM)):
+        self.count = 0
+        for sig in signals:  # SIGINT too: background jobs start with it ignored
+            signal.signal(sig, self._handler)
+
+    def _handler(self, signum, frame):
+        self.count += 1
+        if self.count > 1:
+            raise KeyboardInterrupt
+
+    def __call__(self) -> bool:
+        return self.count > 0
 
 
 def sleeper_channel_names(sensors) -> list[str]:

@@ -18,7 +18,7 @@ from msg_adapters import messages as mk
 from msg_adapters.bag import BagWriter, mcap_path, read_bag, recover
 from msg_adapters.typestore import TYPES, msgdef, serialize, type_hash
 from rail_dyn import load_scenario
-from rail_dyn.sim_service import SimulatorService
+from rail_dyn.sim_service import SimulatorService, StopOnSignal
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -177,6 +177,37 @@ def _wait_for_bytes(path, n, timeout=120):
             return
         time.sleep(0.2)
     raise AssertionError(f"{path} did not grow past {n} bytes")
+
+
+class _SignalInsideWrite(BagWriter):
+    """A bag writer that sends this process a signal from inside its 500th write, i.e. the
+    signal lands while the writer is busy (where a KeyboardInterrupt loses a chunk)."""
+    sig = signal.SIGINT
+    writes = 0
+
+    def write(self, topic, data, stamp_ns):
+        self.writes += 1
+        if self.writes == 500:
+            os.kill(os.getpid(), self.sig)
+        super().write(topic, data, stamp_ns)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_signal_inside_the_writer_stops_at_the_next_sample(tmp_path, sig):
+    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        stop = StopOnSignal()
+        svc = SimulatorService(load_scenario("wayside_wheel_flat", {"distance_m": 0.3}))
+        bag = _SignalInsideWrite(tmp_path / "bag")
+        bag.sig = sig
+        summ = svc.run([bag], should_stop=stop)
+    finally:
+        for s, h in saved.items():
+            signal.signal(s, h)
+    assert stop() and summ.stopped_early and bag.writes < 1000
+    info = yaml.safe_load((tmp_path / "bag" / "metadata.yaml").read_text())
+    n = sum(1 for _ in read_bag(tmp_path / "bag"))
+    assert info["rosbag2_bagfile_information"]["message_count"] == n == bag.writes
 
 
 @pytest.mark.slow

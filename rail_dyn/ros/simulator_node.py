@@ -7,6 +7,7 @@ from the integer step counter. ``ros2 run rail_dyn simulator --ros-args -p speed
 import sys
 
 import rclpy
+from rclpy.signals import SignalHandlerOptions
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
 from rclpy.node import Node
@@ -15,7 +16,7 @@ from msg_adapters.bag import BagWriter
 
 from ..errors import RailDynError
 from ..scenario import load_scenario
-from ..sim_service import SimulatorService
+from ..sim_service import SimulatorService, StopOnSignal
 from .param_table import NODE_PARAMS, overrides_from, scenario_params
 from .qos_map import msg_class, to_rclpy
 
@@ -79,7 +80,10 @@ class SimulatorNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
+    # our own SIGINT/SIGTERM handling: stop at the next sample so that a recorded bag never
+    # loses the chunk being written (rclpy's handler would raise wherever the signal lands)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = StopOnSignal()
     node = None
     try:
         try:
@@ -94,12 +98,13 @@ def main(args=None):
 
         def should_stop():
             rclpy.spin_once(node, timeout_sec=0.0)  # parameter services, graph events
-            return not rclpy.ok()
+            return stop() or not rclpy.ok()
         summ = node.service.run(sinks, pace=node.get_parameter("pace").value,
                                 should_stop=should_stop)
-        node.get_logger().info(f"done: {summ.steps} steps, {summ.sim_time_s:.4f} s simulated, "
-                               f"{summ.messages} messages, {summ.steps_per_second:,.0f} steps/s")
-        return 0
+        node.get_logger().info(f"{'stopped' if summ.stopped_early else 'done'}: {summ.steps} "
+                               f"steps, {summ.sim_time_s:.4f} s simulated, {summ.messages} "
+                               f"messages, {summ.steps_per_second:,.0f} steps/s")
+        return 130 if stop() else 0
     except KeyboardInterrupt:
         return 130
     finally:
