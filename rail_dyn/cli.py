@@ -208,6 +208,8 @@ def _one_core() -> str:
 
 def cmd_bench(args) -> int:
     from .bench import markdown, run_bench
+    if args.steps < 1:
+        raise RailDynError(f"--steps: got {args.steps}; allowed: >= 1 (timed steps a case)")
     pinned = _one_core() if not args.all_cores else "all CPUs"
     print(f"stepping benchmark, {args.steps} steps a case, {pinned} "
           "(machine noise: rerun to compare)")

@@ -17,3 +17,9 @@ def test_bench_reports_every_path_with_ratios():
     table = markdown(rows, 20)
     assert table.count("| tiny |") == len(PATHS)
     assert len(lines) == len(PATHS)
+
+
+def test_bench_refuses_a_step_count_below_one(capsys):
+    from rail_dyn.cli import main
+    assert main(["bench", "--steps", "0"]) == 2
+    assert "--steps: got 0; allowed: >= 1" in capsys.readouterr().err
