@@ -111,3 +111,14 @@ def predicted_wheel(G, w, uv, vv, av, dt, predict):
         x = uv[j] + dt * vv[j] + half * av[j] if predict else uv[j]
         uw += G[w, j] * x
     return uw
+
+
+@njit(cache=True, fastmath=True)
+def record_forces(force, last_force, peak, minf):
+    """The step's contact forces: last, running peak and minimum per wheel."""
+    for w in range(4):
+        last_force[w] = force[w]
+        if force[w] > peak[w]:
+            peak[w] = force[w]
+        if force[w] < minf[w]:
+            minf[w] = force[w]

@@ -12,7 +12,8 @@ merging stays in Python between chunks.
 import numpy as np
 from numba import njit
 
-from .common import first_element, predicted_wheel, vehicle_step, wheel_contact
+from .common import (first_element, predicted_wheel, record_forces, vehicle_step,
+                     wheel_contact)
 
 
 @njit(cache=True, fastmath=True)
@@ -94,9 +95,4 @@ def run_steps(k_steps, step0, u, v, a, uv, vv, av, Ut, indptr, indices, mvals, c
             u[i] = rhs[i]
             a[i] = an
         vehicle_step(uv, vv, av, force, gravity, G, veh_inv, veh_M, veh_C, nm, fv, rv)
-        for w in range(4):
-            last_force[w] = force[w]
-            if force[w] > peak[w]:
-                peak[w] = force[w]
-            if force[w] < minf[w]:
-                minf[w] = force[w]
+        record_forces(force, last_force, peak, minf)

@@ -15,7 +15,8 @@ for tracks whose block tables would be too large (a long fixed track) and as its
 import numpy as np
 from numba import njit
 
-from .common import first_element, predicted_wheel, vehicle_step, wheel_contact
+from .common import (first_element, predicted_wheel, record_forces, vehicle_step,
+                     wheel_contact)
 
 
 @njit(cache=True, fastmath=True)
@@ -120,6 +121,48 @@ def _read(Pr, Pi, rows, cr, ci, paired, n_sym, vals, anti):
 
 
 @njit(cache=True, fastmath=True)
+def _residual(vals, dofs, zone_of, Rz, prev_dof, prev_val, prev_n):
+    """vals += the static response of the truncated modes to the last step's loads."""
+    for w in range(4):
+        for jj in range(6):
+            zj = zone_of[dofs[w, jj]]
+            acc = 0.0
+            for ll in range(prev_n[0]):
+                acc += Rz[zj, zone_of[prev_dof[ll]]] * prev_val[ll]
+            vals[w, jj] += acc
+
+
+@njit(cache=True, fastmath=True)
+def _contacts(vals, dofs, ef, uv, vv, av, G, dt, predict, x_travel, x_offset, offsets, it,
+              slot, circle_gap, s, x_start, h, pow_h, k_spring, centre, work, q, force,
+              last_overlap, prev_dof, prev_val, prev_n):
+    """The four wheels' contacts on the predicted rail values ``vals`` (their elements' 6
+    u-DOFs): forces, their consistent loads q, and those loads as (prev_dof, prev_val, prev_n)
+    for the next step. ``work``: (4, 2, 4) scratch (nodal values, coefficients, moments,
+    loads)."""
+    nodal, coef, mom, loads = work[0], work[1], work[2], work[3]
+    nl = 0
+    for w in range(4):
+        uw = predicted_wheel(G, w, uv, vv, av, dt, predict)
+        for jj in range(4):
+            nodal[0, jj] = vals[w, jj]
+            nodal[1, jj] = vals[w, jj + 2]
+        gap = offsets[it, slot[w]] if slot[w] >= 0 else circle_gap
+        fw, ov_c = wheel_contact(nodal, uw, x_travel + x_offset[w], ef[w], s, gap, x_start, h,
+                                 pow_h, k_spring, centre, coef, mom, loads)
+        force[w] = fw
+        last_overlap[w] = ov_c
+        _six_loads(loads, q[w])
+    for w in range(4):
+        if force[w] != 0.0:
+            for jj in range(6):
+                prev_dof[nl] = dofs[w, jj]
+                prev_val[nl] = q[w, jj]
+                nl += 1
+    prev_n[0] = nl
+
+
+@njit(cache=True, fastmath=True)
 def run_steps_modal(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, n_sym,
                     lam_r, lam_i, mu_r, mu_i, pred_r, pred_i, predb_r, predb_i, zone_of, Rz,
                     use_residual, prev_dof, prev_val, prev_n, uv, vv, av, veh_inv, veh_M,
@@ -136,10 +179,7 @@ def run_steps_modal(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, n_sy
     nr = np.empty(m)
     ni = np.empty(m)
     force = np.zeros(4)
-    coef = np.zeros((2, 4))
-    mom = np.zeros((2, 4))
-    nodal = np.zeros((2, 4))
-    loads = np.zeros((2, 4))
+    work = np.zeros((4, 2, 4))
     ef = np.zeros(4, dtype=np.int64)
     dofs = np.full((4, 6), -1, dtype=np.int64)
     rows = np.zeros((4, 6), dtype=np.int64)
@@ -147,8 +187,6 @@ def run_steps_modal(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, n_sy
     vals = np.zeros((4, 6))
     anti = np.zeros(6)
     q = np.zeros((4, 6))
-    new_dof = np.zeros(32, dtype=np.int64)
-    new_val = np.zeros(32)
     fv = np.empty(10)
     rv = np.empty(10)
     # the first step's c = pred eta + pred_b b_n and its predicted displacements
@@ -160,38 +198,11 @@ def run_steps_modal(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, n_sy
     for it in range(k_steps):
         step = step0 + it + 1
         travel = V * step * dt
-        if use_residual:  # static response of the truncated modes to the last loads
-            for w in range(4):
-                for jj in range(6):
-                    zj = zone_of[dofs[w, jj]]
-                    acc = 0.0
-                    for ll in range(prev_n[0]):
-                        acc += Rz[zj, zone_of[prev_dof[ll]]] * prev_val[ll]
-                    vals[w, jj] += acc
-        # contact, and the new loads on those DOFs
-        nl = 0
-        for w in range(4):
-            uw = predicted_wheel(G, w, uv, vv, av, dt, predict)
-            xw = x0 + travel + x_offset[w]
-            e_first = ef[w]
-            for jj in range(4):
-                nodal[0, jj] = vals[w, jj]
-                nodal[1, jj] = vals[w, jj + 2]
-            gap = offsets[it, slot[w]] if slot[w] >= 0 else circle_gap
-            fw, ov_c = wheel_contact(nodal, uw, xw, e_first, s, gap, x_start, h, pow_h,
-                                     k_spring, centre, coef, mom, loads)
-            force[w] = fw
-            last_overlap[w] = ov_c
-            _six_loads(loads, q[w])
-            if fw != 0.0:
-                for jj in range(6):
-                    new_dof[nl] = dofs[w, jj]
-                    new_val[nl] = q[w, jj]
-                    nl += 1
-        for ll in range(nl):
-            prev_dof[ll] = new_dof[ll]
-            prev_val[ll] = new_val[ll]
-        prev_n[0] = nl
+        if use_residual:
+            _residual(vals, dofs, zone_of, Rz, prev_dof, prev_val, prev_n)
+        _contacts(vals, dofs, ef, uv, vv, av, G, dt, predict, x0 + travel, x_offset, offsets,
+                  it, slot, circle_gap, s, x_start, h, pow_h, k_spring, centre, work, q, force,
+                  last_overlap, prev_dof, prev_val, prev_n)
         # b_n+1 = P^T F_n+1, eta <- lam eta + mu (b_n + b_n+1), then the next step's reading
         old_rows[:, :] = rows
         _wheel_rows(elem_u, rail_of_wheel, row_of, x0, V * (step + 1) * dt, x_offset,
@@ -213,9 +224,4 @@ def run_steps_modal(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, n_sy
                 predb_i, cr, ci, True)
         _read(Pr, Pi, rows, cr, ci, paired, n_sym, vals, anti)
         vehicle_step(uv, vv, av, force, gravity, G, veh_inv, veh_M, veh_C, nm, fv, rv)
-        for w in range(4):
-            last_force[w] = force[w]
-            if force[w] > peak[w]:
-                peak[w] = force[w]
-            if force[w] < minf[w]:
-                minf[w] = force[w]
+        record_forces(force, last_force, peak, minf)

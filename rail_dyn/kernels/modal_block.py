@@ -31,8 +31,8 @@ Derivation (b_j = P^T F_j, zeta = lam eta_0 + mu b_0, step t = 1..L of the block
 import numpy as np
 from numba import njit
 
-from .common import first_element, predicted_wheel, vehicle_step, wheel_contact
-from .modal import _six_loads, _wheel_rows
+from .common import first_element, record_forces, vehicle_step
+from .modal import _contacts, _residual, _wheel_rows
 
 
 @njit(cache=True, fastmath=True)
@@ -175,17 +175,12 @@ def run_steps_block(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, k_mi
     f = np.zeros((2, R))
     brow = np.zeros(R, dtype=np.int64)
     force = np.zeros(4)
-    coef = np.zeros((2, 4))
-    mom = np.zeros((2, 4))
-    nodal = np.zeros((2, 4))
-    loads = np.zeros((2, 4))
+    work = np.zeros((4, 2, 4))
     ef = np.zeros(4, dtype=np.int64)
     dofs = np.full((4, 6), -1, dtype=np.int64)
     rows = np.zeros((4, 6), dtype=np.int64)
     vals = np.zeros((4, 6))
     q = np.zeros((4, 6))
-    new_dof = np.zeros(32, dtype=np.int64)
-    new_val = np.zeros(32)
     fv = np.empty(10)
     rv = np.empty(10)
     it = 0
@@ -250,36 +245,11 @@ def run_steps_block(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, k_mi
                 for w in range(4):
                     for jj in range(6):
                         vals[w, jj] = y[0, 6 * w + jj] + y[1, 6 * w + jj]
-            if use_residual:  # static response of the truncated modes to the last loads
-                for w in range(4):
-                    for jj in range(6):
-                        zj = zone_of[dofs[w, jj]]
-                        s_acc = 0.0
-                        for ll in range(prev_n[0]):
-                            s_acc += Rz[zj, zone_of[prev_dof[ll]]] * prev_val[ll]
-                        vals[w, jj] += s_acc
-            nl = 0
-            for w in range(4):
-                uw = predicted_wheel(G, w, uv, vv, av, dt, predict)
-                xw = x0 + travel + x_offset[w]
-                for jj in range(4):
-                    nodal[0, jj] = vals[w, jj]
-                    nodal[1, jj] = vals[w, jj + 2]
-                gap = offsets[it + t - 1, slot[w]] if slot[w] >= 0 else circle_gap
-                fw, ov_c = wheel_contact(nodal, uw, xw, ef[w], s, gap, x_start, h, pow_h,
-                                         k_spring, centre, coef, mom, loads)
-                force[w] = fw
-                last_overlap[w] = ov_c
-                _six_loads(loads, q[w])
-                if fw != 0.0:
-                    for jj in range(6):
-                        new_dof[nl] = dofs[w, jj]
-                        new_val[nl] = q[w, jj]
-                        nl += 1
-            for ll in range(nl):
-                prev_dof[ll] = new_dof[ll]
-                prev_val[ll] = new_val[ll]
-            prev_n[0] = nl
+            if use_residual:
+                _residual(vals, dofs, zone_of, Rz, prev_dof, prev_val, prev_n)
+            _contacts(vals, dofs, ef, uv, vv, av, G, dt, predict, x0 + travel, x_offset,
+                      offsets, it + t - 1, slot, circle_gap, s, x_start, h, pow_h, k_spring,
+                      centre, work, q, force, last_overlap, prev_dof, prev_val, prev_n)
             # the parts' inputs, stored for the block's end, and pushed to the later steps
             if paired:
                 for ax in range(2):
@@ -301,12 +271,7 @@ def run_steps_block(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, k_mi
                 for rr in range(0, R, 12):
                     _push12(HbT[p], f[p], rr, base, cnt, acc[p])
             vehicle_step(uv, vv, av, force, gravity, G, veh_inv, veh_M, veh_C, nm, fv, rv)
-            for w in range(4):
-                last_force[w] = force[w]
-                if force[w] > peak[w]:
-                    peak[w] = force[w]
-                if force[w] < minf[w]:
-                    minf[w] = force[w]
+            record_forces(force, last_force, peak, minf)
         # the state at the block's end
         np.dot(F0[:L].T, W0[:L], G0)
         np.dot(F1[:L].T, W1[:L], G1)
