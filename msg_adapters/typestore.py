@@ -1,23 +1,24 @@
 """Jazzy message types: schema text, type hash and CDR bytes, with or without rclpy.
 
 Messages are built as plain nested dicts (field name -> value; arrays as lists or NumPy
-arrays). :func:`serialize` turns one into CDR bytes with rclpy's generated classes where rclpy
-is importable (``backend() == "rclpy"``), otherwise with the pure-Python Jazzy typestore of
-``rosbags`` (``"rosbags"``); both follow the same Jazzy definitions and give the same bytes.
-Schema text (``ros2msg``, nested definitions concatenated as rosbag2 does) and the RIHS01 type
-hash always come from the Jazzy typestore.
+arrays). :func:`serialize` turns one into CDR bytes with rail_dyn's own encoder
+(:mod:`msg_adapters.cdr`) whatever is installed, so a bag and the wire carry the same bytes
+with and without rclpy (rclpy's serializer leaves padding uninitialised and over-sizes
+JointState). :func:`serialize_rosbags` is the reference it is tested against. Schema text
+(``ros2msg``, nested definitions concatenated as rosbag2 does) and the RIHS01 type hash come
+from the ``rosbags`` Jazzy typestore; :func:`deserialize` decodes with it.
 """
 
 from __future__ import annotations
 
 import functools
-import importlib
-import os
 from typing import Any, Mapping
 
 import numpy as np
 
-__all__ = ["backend", "serialize", "deserialize", "msgdef", "type_hash", "TYPES"]
+from .cdr import encode
+
+__all__ = ["serialize", "serialize_rosbags", "deserialize", "msgdef", "type_hash", "TYPES"]
 
 #: Every message type rail_dyn publishes.
 TYPES = ("rosgraph_msgs/msg/Clock", "geometry_msgs/msg/WrenchStamped", "sensor_msgs/msg/Imu",
@@ -28,27 +29,6 @@ TYPES = ("rosgraph_msgs/msg/Clock", "geometry_msgs/msg/WrenchStamped", "sensor_m
 def _store():
     from rosbags.typesys import Stores, get_typestore
     return get_typestore(Stores.ROS2_JAZZY)
-
-
-@functools.lru_cache(maxsize=None)
-def backend() -> str:
-    """'rclpy' where rclpy and the message packages import (and RAIL_DYN_SERDE is not
-    'rosbags'), else 'rosbags'."""
-    if os.environ.get("RAIL_DYN_SERDE") == "rosbags":
-        return "rosbags"
-    try:
-        importlib.import_module("rclpy.serialization")
-        for t in TYPES:
-            _rclpy_class(t)
-        return "rclpy"
-    except Exception:  # noqa: BLE001 - any import failure means: no ROS here
-        return "rosbags"
-
-
-@functools.lru_cache(maxsize=None)
-def _rclpy_class(typename: str):
-    pkg, _, name = typename.split("/")
-    return getattr(importlib.import_module(f"{pkg}.msg"), name)
 
 
 def msgdef(typename: str) -> str:
@@ -111,32 +91,13 @@ def _norm(name: str) -> str:
     return name if "/msg/" in name else name.replace("/", "/msg/")
 
 
-def _build_rclpy(typename: str, data: Mapping[str, Any]):
-    msg = _rclpy_class(typename)()
-    for name, desc in _fields(typename):
-        if name not in data:
-            continue
-        value = data[name]
-        kind, arg = _default(desc)
-        if kind == "NAME":
-            setattr(msg, name, _build_rclpy(_norm(arg), value))
-        elif kind in ("ARRAY", "SEQUENCE") and _default(arg[0])[0] == "NAME":
-            setattr(msg, name, [_build_rclpy(_norm(_default(arg[0])[1]), v) for v in value])
-        elif kind in ("ARRAY", "SEQUENCE") and _default(arg[0])[1][0] != "string":
-            setattr(msg, name, [float(v) if isinstance(v, (float, np.floating)) else v
-                                for v in np.asarray(value).tolist()])
-        elif kind == "BASE" and arg[0] in ("byte", "octet") and isinstance(value, int):
-            setattr(msg, name, bytes([value]))  # rclpy maps 'byte' to bytes of length 1
-        else:
-            setattr(msg, name, value)
-    return msg
-
-
 def serialize(typename: str, data: Mapping[str, Any]) -> bytes:
     """CDR bytes (little endian, with the 4-byte encapsulation header) of a message dict."""
-    if backend() == "rclpy":
-        from rclpy.serialization import serialize_message
-        return bytes(serialize_message(_build_rclpy(typename, data)))
+    return encode(typename, data)
+
+
+def serialize_rosbags(typename: str, data: Mapping[str, Any]) -> bytes:
+    """The same bytes through the rosbags typestore (the reference; slower)."""
     return bytes(_store().serialize_cdr(_build_rosbags(typename, data), typename))
 
 

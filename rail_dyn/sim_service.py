@@ -15,6 +15,7 @@ import time
 from dataclasses import dataclass
 from typing import Callable, Optional, Sequence
 
+from msg_adapters import cdr
 from msg_adapters import messages as mk
 from msg_adapters.topics import CRIBS, DIAGNOSTICS, SLEEPERS, WHEELS, Topic, simulator_topics
 from msg_adapters.typestore import serialize
@@ -23,7 +24,8 @@ from .errors import ScenarioError
 from .scenario import Scenario
 from .simulation import Simulation
 
-__all__ = ["SimulatorService", "RunSummary", "StopOnSignal", "sleeper_channel_names"]
+__all__ = ["SimulatorService", "RunSummary", "StopOnSignal", "sleeper_channel_names",
+           "service_topics"]
 
 
 class StopOnSignal:
@@ -48,6 +50,15 @@ class StopOnSignal:
 def sleeper_channel_names(sensors) -> list[str]:
     """JointState names: one channel per instrumented sleeper and rail seat."""
     return [f"{s.name}/{side}" for s in sensors for side in ("left", "right")]
+
+
+def service_topics(scenario: Scenario, namespace: str = "rail_dyn") -> dict[str, Topic]:
+    """The topics a service of ``scenario`` publishes (cheap: no simulation set-up), so that a
+    node can create its publishers, and subscribers discover them, before the set-up."""
+    by_kind = {k: [s for s in scenario.sensors if s.kind == k]
+               for k in ("rail", "sleeper", "crib")}
+    return simulator_topics(namespace, [s.name for s in by_kind["rail"]], by_kind["sleeper"],
+                            by_kind["crib"])
 
 
 @dataclass
@@ -83,15 +94,22 @@ class SimulatorService:
             raise ScenarioError(f"diagnostics_period_s: got {diagnostics_period_s!r}; "
                                 f"allowed: > 0")
         self.scenario = scenario
-        self.sim = Simulation(scenario)
-        self.every = max(1, math.floor(1.0 / (output_rate_hz * self.sim.dt)))
-        self.diag_every = max(1, round(diagnostics_period_s / (self.every * self.sim.dt)))
         self.rail_sensors = [s for s in scenario.sensors if s.kind == "rail"]
         self.sleeper_sensors = [s for s in scenario.sensors if s.kind == "sleeper"]
         self.crib_sensors = [s for s in scenario.sensors if s.kind == "crib"]
-        self.topics = simulator_topics(namespace, [s.name for s in self.rail_sensors],
-                                       self.sleeper_sensors, self.crib_sensors)
+        self.topics = service_topics(scenario, namespace)
+        self.sim = Simulation(scenario)
+        self.every = max(1, math.floor(1.0 / (output_rate_hz * self.sim.dt)))
+        self.diag_every = max(1, round(diagnostics_period_s / (self.every * self.sim.dt)))
         self.sleeper_names = sleeper_channel_names(self.sleeper_sensors)
+        self._encoders = {
+            "wheels": [(self.topics[f"wheels/{w}/contact_force"], cdr.wrench_stamped(
+                f"{w}_contact")) for w in WHEELS],
+            "imus": [(s, self.topics[f"wayside/{s.name}/imu/data_raw"], cdr.imu_accel(s.name))
+                     for s in self.rail_sensors + self.crib_sensors],
+            "sleepers": cdr.joint_state("track", self.sleeper_names),
+            "cribs": cdr.joint_state("track", [s.name for s in self.crib_sensors], False,
+                                     False)}
         self._t0 = time.monotonic()
 
     @property
@@ -103,33 +121,32 @@ class SimulatorService:
         return self.sim.step_index * self.dt_ns
 
     def sample_messages(self, sample: dict) -> list[tuple[Topic, bytes]]:
-        """The messages of one output sample."""
+        """The messages of one output sample (CDR, encoders prepared per topic)."""
         ns = self.stamp_ns()
-        out = [(self.topics["/clock"], serialize("rosgraph_msgs/msg/Clock", mk.clock(ns)))]
-        for i, w in enumerate(WHEELS):
-            msg = mk.wrench_stamped(ns, f"{w}_contact", sample["contact_force"][i])
-            out.append((self.topics[f"wheels/{w}/contact_force"],
-                        serialize("geometry_msgs/msg/WrenchStamped", msg)))
-        for s in self.rail_sensors + self.crib_sensors:
+        enc = self._encoders
+        out = [(self.topics["/clock"], cdr.clock(ns))]
+        force = sample["contact_force"]
+        for i, (topic, e) in enumerate(enc["wheels"]):
+            out.append((topic, e(ns, float(force[i]))))
+        for s, topic, e in enc["imus"]:
             acc = sample[f"sensor.{s.name}.acceleration"]
             if math.isnan(acc):
                 continue  # sensor not in the window yet: no reading
-            msg = mk.imu_accel(ns, s.name, acc)
-            out.append((self.topics[f"wayside/{s.name}/imu/data_raw"],
-                        serialize("sensor_msgs/msg/Imu", msg)))
+            out.append((topic, e(ns, -float(acc))))  # z up
         if self.sleeper_sensors:
             pos, vel, eff = [], [], []
             for s in self.sleeper_sensors:
+                d = sample[f"sensor.{s.name}.displacement"]
+                v = sample[f"sensor.{s.name}.velocity"]
+                f = sample[f"sensor.{s.name}.force"]
                 for k in (0, 1):  # z up: displacement and velocity negated, force compression +
-                    pos.append(-sample[f"sensor.{s.name}.displacement"][k])
-                    vel.append(-sample[f"sensor.{s.name}.velocity"][k])
-                    eff.append(sample[f"sensor.{s.name}.force"][k])
-            msg = mk.joint_state(ns, "track", self.sleeper_names, pos, vel, eff)
-            out.append((self.topics[SLEEPERS], serialize("sensor_msgs/msg/JointState", msg)))
+                    pos.append(-float(d[k]))
+                    vel.append(-float(v[k]))
+                    eff.append(float(f[k]))
+            out.append((self.topics[SLEEPERS], enc["sleepers"](ns, pos, vel, eff)))
         if self.crib_sensors:  # effort: load on the rail between the crib's gauges, N
-            eff = [sample[f"sensor.{s.name}.force"] for s in self.crib_sensors]
-            msg = mk.joint_state(ns, "track", [s.name for s in self.crib_sensors], [], [], eff)
-            out.append((self.topics[CRIBS], serialize("sensor_msgs/msg/JointState", msg)))
+            eff = [float(sample[f"sensor.{s.name}.force"]) for s in self.crib_sensors]
+            out.append((self.topics[CRIBS], enc["cribs"](ns, (), (), eff)))
         return out
 
     def diagnostics_message(self, final: bool = False) -> tuple[Topic, bytes]:

@@ -189,6 +189,6 @@ def test_late_subscriber_says_so_and_killed_publisher_is_reported(tmp_path):
     sim.wait(timeout=30)
     out, err = det.communicate(timeout=120)
     assert det.returncode == 0, err          # the subscriber kept working, then reported
-    assert "joined late: first sample at sim time" in err
+    assert "joined late: first crib sample at sim time" in err
     assert "publisher lost at sim time" in err
     json.loads(out)

@@ -78,16 +78,3 @@ def test_simulator_node_publishes_and_records(tmp_path):
         node.destroy_node()
     finally:
         rclpy.shutdown()
-
-
-@needs_rclpy
-def test_rclpy_and_rosbags_serialize_the_same_bytes(monkeypatch):
-    from msg_adapters import messages as mk
-    from msg_adapters import typestore
-    msg = mk.imu_accel(123, "x", 9.81)
-    a = typestore.serialize("sensor_msgs/msg/Imu", msg)
-    typestore.backend.cache_clear()
-    monkeypatch.setenv("RAIL_DYN_SERDE", "rosbags")
-    b = typestore.serialize("sensor_msgs/msg/Imu", msg)
-    typestore.backend.cache_clear()
-    assert a == b

@@ -1,90 +1,175 @@
-"""Wayside impact detector node: subscribes to the simulator's crib circuits (and their
-accelerometers), runs the streaming detector core and publishes one DiagnosticStatus per wheel
-passage on ``wayside/impacts``. Run it with ``use_sim_time:=true`` (the launch file does).
+"""Wayside impact detector node: subscribes to the simulator's crib circuits, their
+accelerometers (every ``wayside/*/imu/data_raw`` topic it discovers, from before the first
+sample) and ``/diagnostics``, pairs them by stamp (:class:`~rail_dyn.wayside_feed.CribFeed`)
+and publishes one DiagnosticStatus per wheel passage on ``wayside/impacts`` as the zone goes
+quiet after it, then a run summary when the simulator reports the end of its run. Its report
+equals ``rail-dyn detect`` on a bag of the same run. Run it with ``use_sim_time:=true``.
+``ros2 run rail_dyn rail_dyn_impact_detector --ros-args -r __ns:=/rail_dyn``.
 """
 
-import math
 import sys
 
 import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
+from msg_adapters import cdr
 from msg_adapters import messages as mk
 from msg_adapters.qos import reliable
-from msg_adapters.topics import CRIBS, IMPACTS, impacts_topic
+from msg_adapters.topics import CRIBS, IMPACTS, impacts_topic, resolve
 
-from ..impact_detector import DetectorParams, StreamingDetector
-from ..schema import build, describe
+from ..errors import RailDynError
+from ..impact_detector import DetectorParams, WheelPassage
+from ..schema import build
+from ..sim_service import StopOnSignal
+from ..wayside_feed import CribFeed
+from .param_table import DETECTOR_NODE_PARAMS, dataclass_params
+from .params import declare_all
 from .qos_map import msg_class, to_rclpy
+
+SUMMARY_NAME = "rail_dyn: wayside run summary"
+
+
+def _ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def summary_status(feed: CribFeed) -> dict:
+    """The end-of-run status: passages and counts per level (for listeners and tests)."""
+    levels = [w.level for w in feed.passages]
+    worst = max(feed.passages, key=lambda w: w.peak_n, default=None)
+    return {"level": "ERROR" if "ERROR" in levels else "WARN" if "WARN" in levels else "OK",
+            "name": SUMMARY_NAME, "hardware_id": "wayside_impact_detector",
+            "message": f"run finished: {len(levels)} wheel passages, "
+                       f"{levels.count('WARN')} WARN, {levels.count('ERROR')} ERROR",
+            "values": {"passages": len(levels), "ok": levels.count("OK"),
+                       "warn": levels.count("WARN"), "error": levels.count("ERROR"),
+                       "worst": f"{worst.wheel} {worst.side}" if worst else "",
+                       "crib_samples": feed.samples, "joined_late": str(feed.joined_late).lower(),
+                       "unpaired_crib_samples": feed.forced}}
 
 
 class DetectorNode(Node):
     def __init__(self):
         super().__init__("impact_detector")
-        self.declare_parameter("simulator_namespace", "/rail_dyn")
-        vals = {}
-        for name, default, unit, doc, source in describe(DetectorParams):
-            self.declare_parameter(name, default)
-            vals[name] = self.get_parameter(name).value
-        self.params = build(DetectorParams, vals, "detector")
-        ns = self.get_parameter("simulator_namespace").value.rstrip("/")
-        self.ns = ns
-        self.detector = None
-        self.accel = {}
-        self.imu_subs = []
+        own = declare_all(self, DETECTOR_NODE_PARAMS)
+        vals = declare_all(self, dataclass_params(DetectorParams))
+        self.params = build(DetectorParams, vals, "detector")  # ranges and cross-checks
+        sim_ns = own["simulator_namespace"] or self.get_namespace()
+        if not sim_ns.startswith("/"):
+            raise RailDynError(f"parameter simulator_namespace: got {sim_ns!r}; allowed: an "
+                               f"absolute namespace (/rail_dyn) or empty (this node's own)")
+        self.sim_ns = sim_ns
+        self.feed = self._new_feed()
+        self.finished_at = None      # stamp of the simulator's end-of-run message
+        self.imu_subs = {}
+        self._imu_prefix = resolve(sim_ns, "wayside/")
         self.pub = self.create_publisher(msg_class("diagnostic_msgs/msg/DiagnosticArray"),
                                          IMPACTS, to_rclpy(impacts_topic("").qos))
-        self.create_subscription(msg_class("sensor_msgs/msg/JointState"), f"{ns}/{CRIBS}",
-                                 self.on_cribs, to_rclpy(reliable(1000)))
+        self.create_subscription(msg_class("sensor_msgs/msg/JointState"),
+                                 resolve(sim_ns, CRIBS), self.on_cribs,
+                                 to_rclpy(reliable(1000)))
+        self.create_subscription(msg_class("diagnostic_msgs/msg/DiagnosticArray"),
+                                 "/diagnostics", self.on_diagnostics, to_rclpy(reliable(10)))
+        # wall-clock timer: with use_sim_time a ROS-time timer would wait for /clock
+        self.create_timer(0.1, self.discover, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.discover()
+        self.get_logger().info(f"listening on {resolve(sim_ns, CRIBS)}; warn "
+                               f"{self.params.warn_n / 1e3:.0f} kN, error "
+                               f"{self.params.error_n / 1e3:.0f} kN")
 
-    def _subscribe_imus(self, names):
-        for j, n in enumerate(names):
-            self.imu_subs.append(self.create_subscription(
-                msg_class("sensor_msgs/msg/Imu"), f"{self.ns}/wayside/{n}/imu/data_raw",
-                lambda m, j=j: self.on_imu(j, m), to_rclpy(reliable(1000))))
+    def _new_feed(self) -> CribFeed:
+        return CribFeed(self.params, say=lambda m: self.get_logger().info(m))
 
-    def on_imu(self, j, msg):
-        ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        self.accel.setdefault(ns, [math.nan] * len(self.detector.names))[j] = \
-            -msg.linear_acceleration.z
-        if len(self.accel) > 5000:  # bounded: drop the oldest
-            for k in sorted(self.accel)[:1000]:
-                del self.accel[k]
+    # ---- accelerometer topics, subscribed as they appear in the graph
+    def discover(self) -> None:
+        for name, types in self.get_topic_names_and_types():
+            if not (name.startswith(self._imu_prefix) and name.endswith("/imu/data_raw")):
+                continue
+            sensor = name[len(self._imu_prefix):-len("/imu/data_raw")]
+            if sensor in self.imu_subs or "/" in sensor or "sensor_msgs/msg/Imu" not in types:
+                continue
+            self.imu_subs[sensor] = self.create_subscription(
+                msg_class("sensor_msgs/msg/Imu"), name,
+                lambda m, n=sensor: self.on_imu(n, m), to_rclpy(reliable(1000)))
 
-    def on_cribs(self, msg):
-        if self.detector is None:
-            self.detector = StreamingDetector(list(msg.name), self.params)
-            self._subscribe_imus(list(msg.name))
-        ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        acc = self.accel.pop(ns, None)
-        for w in self.detector.feed(ns * 1e-9, list(msg.effort), acc):
-            self.publish(w, ns)
+    # ---- callbacks
+    def on_cribs(self, msg) -> None:
+        s = _ns(msg.header.stamp)
+        if self.feed.last_stamp is not None and s < self.feed.last_stamp:
+            self.get_logger().info("simulated time went back: a new run; closing the last one")
+            self.end_run()
+        self.publish(self.feed.on_cribs(s, list(msg.name), msg.effort))
+        self._maybe_end()
 
-    def publish(self, w, ns):
-        from msg_adapters.typestore import serialize
-        data = serialize("diagnostic_msgs/msg/DiagnosticArray",
-                         mk.diagnostic_array(ns, [w.as_status()]))
-        self.pub.publish(data)
-        log = self.get_logger().warning if w.level != "OK" else self.get_logger().info
-        log(f"{w.wheel} {w.side}: {w.level}, peak {w.peak_n / 1e3:.1f} kN, "
-            f"ratio {w.impact_ratio:.2f}")
+    def on_imu(self, sensor: str, msg) -> None:
+        self.publish(self.feed.on_accel(sensor, _ns(msg.header.stamp),
+                                        -msg.linear_acceleration.z))
+        self._maybe_end()
+
+    def on_diagnostics(self, msg) -> None:
+        for st in msg.status:
+            if st.name == "rail_dyn: simulator" and st.message == "finished":
+                self.finished_at = _ns(msg.header.stamp)
+                self._maybe_end()
+
+    def _maybe_end(self) -> None:
+        """The run is over once its last crib sample has come and nothing waits for an
+        accelerometer (the end-of-run message can overtake the data on other topics)."""
+        f = self.feed
+        if self.finished_at is not None and f.last_stamp is not None and \
+                f.last_stamp >= self.finished_at and not f.pending:
+            self.end_run()
+
+    def end_run(self) -> None:
+        if self.feed.detector is None:
+            return
+        self.publish(self.feed.finish())
+        summary = summary_status(self.feed)
+        self.pub.publish(cdr.diagnostic_array(mk.diagnostic_array(
+            self.feed.last_stamp or 0, [summary])))
+        self.get_logger().info(summary["message"])
+        self.feed = self._new_feed()
+        self.finished_at = None
+
+    def publish(self, passages: list[WheelPassage]) -> None:
+        for w in passages:
+            self.pub.publish(cdr.diagnostic_array(mk.diagnostic_array(
+                int(round(w.time_s * 1e9)), [w.as_status()])))
+            text = (f"{w.wheel} {w.side}: {w.level}, peak {w.peak_n / 1e3:.1f} kN, "
+                    f"ratio {w.impact_ratio:.2f}")
+            if w.level == "OK":  # one severity per call site (rclpy refuses a change)
+                self.get_logger().info(text)
+            else:
+                self.get_logger().warning(text)
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = DetectorNode()
+    # own signal handling: a Ctrl-C ends the spin loop, the last passages are published, then
+    # the node leaves (rclpy's handler would invalidate the context first)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = StopOnSignal()
+    node = None
     try:
-        rclpy.spin(node)
-    except KeyboardInterrupt:
-        pass
+        try:
+            node = DetectorNode()
+        except RailDynError as exc:
+            print(f"rail_dyn_impact_detector: {exc}", file=sys.stderr)
+            return 2
+        while rclpy.ok() and not stop():
+            rclpy.spin_once(node, timeout_sec=0.1)
+        node.end_run()
+        node.pub.wait_for_all_acked(Duration(seconds=2.0))
+        return 0
+    except KeyboardInterrupt:  # a second Ctrl-C
+        return 130
     finally:
-        if node.detector is not None:
-            for w in node.detector.flush():
-                node.publish(w, 0)
-        node.destroy_node()
+        if node is not None:
+            node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
-    return 0
 
 
 if __name__ == "__main__":

@@ -17,7 +17,8 @@ import yaml
 from ..scenario import Scenario
 from ..schema import to_mapping
 
-__all__ = ["ParamSpec", "scenario_params", "overrides_from", "NODE_PARAMS"]
+__all__ = ["ParamSpec", "scenario_params", "dataclass_params", "overrides_from", "allowed",
+           "NODE_PARAMS", "DETECTOR_NODE_PARAMS"]
 
 
 @dataclass(frozen=True)
@@ -71,6 +72,29 @@ def _walk(cls, obj, prefix=""):
         upper = m.get("lt") if m.get("lt") is not None else m.get("le")
         desc = "; ".join(x for x in (m.get("unit"), m.get("doc"), m.get("source")) if x)
         yield ParamSpec(name, value, kind, desc, lower, upper, m.get("choices"))
+
+
+#: the detector node's own parameters (besides the detector core's)
+DETECTOR_NODE_PARAMS = (
+    ParamSpec("simulator_namespace", "", "string", "namespace of the simulator's topics "
+              "(absolute, e.g. /rail_dyn); empty: this node's own namespace"),
+)
+
+
+def allowed(spec: ParamSpec) -> str:
+    """What a parameter accepts, in words (for error messages)."""
+    kind = {"double": "a double (with a decimal point, e.g. 1.0)", "integer": "an integer",
+            "bool": "true or false", "string": "a string"}[spec.type]
+    if spec.choices:
+        return f"one of {', '.join(spec.choices)}"
+    lo = "" if spec.lower is None else f"{spec.lower:g} <= "
+    hi = "" if spec.upper is None else f" <= {spec.upper:g}"
+    return f"{kind}, {lo}value{hi}" if lo or hi else kind
+
+
+def dataclass_params(cls, obj=None) -> list[ParamSpec]:
+    """One ParamSpec per field of a schema dataclass (e.g. the detector's parameters)."""
+    return list(_walk(cls, obj if obj is not None else cls()))
 
 
 def scenario_params(scenario: Scenario) -> list[ParamSpec]:

@@ -1,0 +1,43 @@
+"""Declaring a node's parameters from ParamSpecs (needs rclpy): typed defaults, descriptions,
+ranges, read-only; a bad value from the command line or a params file becomes a
+:class:`~rail_dyn.errors.ScenarioError` naming the parameter, the value and what is allowed,
+so the node exits 2 with one line instead of an rclpy traceback."""
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.node import Node
+
+from ..errors import ScenarioError
+from .param_table import ParamSpec, allowed
+
+__all__ = ["descriptor", "declare_all"]
+
+
+def descriptor(spec: ParamSpec) -> ParameterDescriptor:
+    d = ParameterDescriptor(description=spec.description, read_only=True)
+    if spec.choices:
+        d.additional_constraints = "one of: " + ", ".join(spec.choices)
+    if spec.type == "double" and (spec.lower is not None or spec.upper is not None):
+        d.floating_point_range = [FloatingPointRange(
+            from_value=float(spec.lower if spec.lower is not None else -1e300),
+            to_value=float(spec.upper if spec.upper is not None else 1e300), step=0.0)]
+    if spec.type == "integer" and (spec.lower is not None or spec.upper is not None):
+        d.integer_range = [IntegerRange(
+            from_value=int(spec.lower if spec.lower is not None else -2**62),
+            to_value=int(spec.upper if spec.upper is not None else 2**62), step=1)]
+    return d
+
+
+def declare_all(node: Node, specs) -> dict:
+    """Declare every spec on ``node``; returns name -> value."""
+    values = {}
+    for spec in specs:
+        try:
+            node.declare_parameter(spec.name, spec.default, descriptor(spec))
+        except (InvalidParameterTypeException, InvalidParameterValueException):
+            given = node._parameter_overrides.get(spec.name)  # what the user passed
+            value = given.value if given is not None else "?"
+            raise ScenarioError(f"parameter {spec.name}: got {value!r}; allowed: "
+                                f"{allowed(spec)}") from None
+        values[spec.name] = node.get_parameter(spec.name).value
+    return values
