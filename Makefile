@@ -11,14 +11,23 @@ $(VENV)/.installed: setup.py
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[test,plots,dds,fast]'
+	$(PY) -m pip install --quiet -e '.[ros]' || echo "rail_dyn: ROS 2 Jazzy wheels (the ros \
+	extra) did not install here: the rclpy nodes are skipped; the rest runs without ROS"
 	touch $@
 
-# The main job, no ROS needed: the paper's flat over a wayside zone -> MCAP bag -> detector
-# report -> PNG plots (and the paper-style plots of the flat run itself).
+# The main job, no ROS install needed (Jazzy's rclpy comes as wheels into .venv): the rclpy
+# simulator and impact detector nodes on the paper's flat over a wayside zone -> live
+# wayside/impacts + MCAP bag -> scored report -> PNG plots (and the paper-style plots of the
+# flat run). Where the wheels cannot install, the same without ROS: rail-dyn run + detect.
 demo: $(VENV)/.installed
 	rm -rf $(OUT)/wayside_wheel_flat_bag
-	$(VENV)/bin/rail-dyn run wayside_wheel_flat --out $(OUT)/wayside_wheel_flat_bag
-	$(VENV)/bin/rail-dyn detect $(OUT)/wayside_wheel_flat_bag --plots $(OUT)/plots
+	if $(PY) -c 'import rclpy' 2>/dev/null; then \
+	  $(VENV)/bin/rail-dyn wayside wayside_wheel_flat --out $(OUT)/wayside_wheel_flat_bag \
+	    --plots $(OUT)/plots; \
+	else \
+	  $(VENV)/bin/rail-dyn run wayside_wheel_flat --out $(OUT)/wayside_wheel_flat_bag && \
+	  $(VENV)/bin/rail-dyn detect $(OUT)/wayside_wheel_flat_bag --plots $(OUT)/plots; \
+	fi
 	$(VENV)/bin/rail-dyn simulate paper_wheel_flat --plots $(OUT)/plots
 
 # The example bag in bags/ (a test regenerates it and compares every message)

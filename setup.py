@@ -24,6 +24,9 @@ setup(
         "plots": ["matplotlib>=3.6"],
         "dds": ["cyclonedds>=0.10.5"],
         "fast": ["numba>=0.59"],
+        # ROS 2 Jazzy's rclpy and message packages as wheels (CPython 3.11-3.13, manylinux);
+        # a colcon workspace gets them from apt instead (package.xml)
+        "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces"],
         "test": ["pytest>=7", "matplotlib>=3.6", "mcap-ros2-support>=0.5", "cyclonedds>=0.10.5",
                  "flake8>=6"],
     },
@@ -36,8 +39,10 @@ setup(
     entry_points={
         "console_scripts": [
             "rail-dyn = rail_dyn.cli:main",
-            "simulator = rail_dyn.ros.simulator_node:main",
-            "impact_detector = rail_dyn.ros.detector_node:main",
+            # ros2 run rail_dyn rail_dyn_simulator / rail_dyn_impact_detector (prefixed: pip
+            # puts them on PATH)
+            "rail_dyn_simulator = rail_dyn.ros.simulator_node:main",
+            "rail_dyn_impact_detector = rail_dyn.ros.detector_node:main",
         ],
     },
 )

@@ -1,6 +1,7 @@
-# ros2 run rail_dyn simulator --ros-args --params-file config/simulator.params.yaml
+# ros2 run rail_dyn rail_dyn_simulator --ros-args -r __ns:=/rail_dyn --params-file config/simulator.params.yaml
 # Any scenario field by its dotted name; floats with a decimal point, strings quoted.
-rail_dyn:
+# "/**": applies under any namespace. Every parameter is read-only: restart to change it.
+/**:
   rail_dyn_simulator:
     ros__parameters:
       scenario: "wayside_wheel_flat"

@@ -1,9 +1,11 @@
-"""Command line: ``rail-dyn simulate | run | detect | recover | bench | scenarios | params``.
+"""Command line: ``rail-dyn simulate | run | detect | wayside | recover | bench | scenarios |
+params``.
 A thin layer over the API and the service cores."""
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -180,6 +182,25 @@ def score_free(passages) -> list[dict]:
              "speed_kmh": w.speed_kmh, "time_s": w.time_s} for w in passages]
 
 
+def cmd_wayside(args) -> int:
+    """The rclpy nodes (real ROS 2 Jazzy) as the launch file starts them."""
+    try:
+        from .ros.wayside_launch import run_wayside
+    except ImportError as exc:
+        raise RailDynError(f"rail-dyn wayside needs ROS 2 Jazzy's rclpy ({exc}): `pip install "
+                           f"-e '.[ros]'`, or source a Jazzy install; without ROS, `rail-dyn "
+                           f"run` + `rail-dyn detect` do the same offline") from None
+    if not args.rate > 0:
+        raise RailDynError(f"--rate: got {args.rate}; allowed: > 0 Hz")
+    if args.pace < 0:
+        raise RailDynError(f"--pace: got {args.pace}; allowed: >= 0 (0: as fast as possible)")
+    print(f"rail-dyn wayside: {args.scenario} through the rclpy simulator and impact detector "
+          f"nodes (ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID', '0')})", flush=True)
+    return run_wayside(args.scenario, parse_sets(args.set), namespace=args.namespace,
+                       out=args.out, pace=args.pace, rate_hz=args.rate, plots=args.plots,
+                       say=lambda m: print(m, flush=True))
+
+
 def cmd_recover(args) -> int:
     from msg_adapters.bag import recover
     n = recover(args.bag)
@@ -269,6 +290,19 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true", help="JSON report")
     s.add_argument("--plots", metavar="DIR", help="write a PNG of the detector's view")
     s.set_defaults(func=cmd_detect)
+    s = sub.add_parser("wayside", help="the ROS 2 node service: rclpy simulator + impact "
+                       "detector nodes, a bag, the live impacts and the scored report")
+    s.add_argument("scenario", help="built-in name or YAML path")
+    s.add_argument("--set", action="append", metavar="KEY=VALUE", help="scenario override")
+    s.add_argument("--out", metavar="BAG_DIR", help="new bag directory (default: a temporary "
+                   "one)")
+    s.add_argument("--namespace", default="rail_dyn", help="nodes' namespace (default rail_dyn)")
+    s.add_argument("--rate", type=float, default=10_000.0, metavar="HZ",
+                   help="output rate in simulated time (default 10000)")
+    s.add_argument("--pace", type=float, default=0.0,
+                   help="real-time pacing factor (0: as fast as possible)")
+    s.add_argument("--plots", metavar="DIR", help="write a PNG of the detector's view")
+    s.set_defaults(func=cmd_wayside)
     s = sub.add_parser("recover", help="rewrite a bag whose writer was killed (SIGKILL)")
     s.add_argument("bag", metavar="BAG_DIR")
     s.set_defaults(func=cmd_recover)

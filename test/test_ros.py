@@ -38,7 +38,7 @@ def test_every_scalar_scenario_field_is_a_parameter():
 
 def test_simulator_params_file_is_a_valid_scenario():
     data = yaml.safe_load((ROOT / "config" / "simulator.params.yaml").read_text())
-    params = dict(_flatten(data["rail_dyn"]["rail_dyn_simulator"]["ros__parameters"]))
+    params = dict(_flatten(data["/**"]["rail_dyn_simulator"]["ros__parameters"]))
     base = rail_dyn.load_scenario(params["scenario"])
     known = {p.name for p in scenario_params(base)}
     known |= {"scenario", "output_rate_hz", "pace", "record_bag"}
@@ -57,7 +57,7 @@ def test_param_overrides_are_validated():
 
 def test_detector_params_file_matches_the_detector():
     data = yaml.safe_load((ROOT / "config" / "impact_detector.params.yaml").read_text())
-    p = dict(data["rail_dyn"]["impact_detector"]["ros__parameters"])
+    p = dict(data["/**"]["impact_detector"]["ros__parameters"])
     p.pop("simulator_namespace")
     build(DetectorParams, p, "detector")
 

@@ -1,0 +1,67 @@
+"""Test helper process, a real rclpy node: subscribes (reliable, raw bytes) to every topic a
+scenario's simulator publishes under NAMESPACE and to ``wayside/impacts``; on SIGINT, or when
+the detector's run summary has come, or after IDLE s without data, writes per topic the
+payloads (hex, in arrival order) and the impacts statuses (JSON), plus the type hashes the
+publishers offer (the graph's endpoint info)."""
+
+import json
+import signal
+import sys
+import time
+
+import rclpy
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+from msg_adapters.topics import impacts_topic, resolve
+from rail_dyn import load_scenario
+from rail_dyn.ros.detector_node import SUMMARY_NAME
+from rail_dyn.ros.qos_map import msg_class, to_rclpy
+from rail_dyn.sim_service import service_topics
+
+
+def main(scenario: str, namespace: str, out: str, idle: float) -> int:
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    stop = {"now": False}
+    signal.signal(signal.SIGINT, lambda *a: stop.update(now=True))
+    node = Node("test_listener")
+    topics = service_topics(load_scenario(scenario), namespace)
+    got = {t.name: [] for t in topics.values()}
+    state = {"last": time.monotonic(), "any": False, "summary": False}
+    impacts = []
+
+    def on_raw(name, data):
+        got[name].append(bytes(data).hex())
+        state["last"], state["any"] = time.monotonic(), True
+
+    def on_impacts(msg):
+        for st in msg.status:
+            impacts.append({"name": st.name, "level": st.level[0], "message": st.message,
+                            "values": {kv.key: kv.value for kv in st.values}})
+            state["summary"] |= st.name == SUMMARY_NAME
+
+    for t in topics.values():
+        node.create_subscription(msg_class(t.type), t.name, lambda d, n=t.name: on_raw(n, d),
+                                 to_rclpy(t.qos), raw=True)
+    it = impacts_topic(namespace)
+    node.create_subscription(msg_class(it.type), it.name, on_impacts, to_rclpy(it.qos))
+    hashes = {}
+    print("ready", flush=True)
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 300 and not stop["now"]:
+        rclpy.spin_once(node, timeout_sec=0.05)
+        for t in topics.values():
+            for info in node.get_publishers_info_by_topic(t.name):
+                hashes[t.name] = str(info.topic_type_hash)
+        if state["summary"] or (state["any"] and time.monotonic() - state["last"] > idle):
+            break
+    with open(out, "w") as f:
+        json.dump({"topics": got, "impacts": impacts, "hashes": hashes,
+                   "impacts_topic": resolve(namespace, "wayside/impacts")}, f)
+    node.destroy_node()
+    rclpy.shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1], sys.argv[2], sys.argv[3], float(sys.argv[4])))
