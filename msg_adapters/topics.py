@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from .qos import CLOCK_QOS, Qos, reliable
 
 __all__ = ["Topic", "simulator_topics", "resolve", "WHEELS", "IMPACTS", "DIAGNOSTICS",
-           "SLEEPERS", "CRIBS", "impacts_topic"]
+           "SLEEPERS", "CRIBS", "impacts_topic", "INPUT_DEPTH", "SUBSCRIBER_DEPTH"]
 
 WHEELS = ("w1_left", "w1_right", "w2_left", "w2_right")
 DIAGNOSTICS = "diagnostics"
@@ -16,6 +16,11 @@ CRIBS = "wayside/cribs"
 IMPACTS = "wayside/impacts"
 #: deep enough for every sample of a long burst (the node publishes blocks without waiting)
 INPUT_DEPTH = 1000
+#: subscribers that must not lose a sample when they fall behind the publisher (a Python
+#: callback per message is slower than the simulator publishes; a KEEP_LAST 1000 reader then
+#: drops the oldest samples: measured, a run's first 444 samples of every topic). History
+#: depth is not part of QoS matching, so this reader matches the publishers' depth-1000 ones.
+SUBSCRIBER_DEPTH = 100_000
 
 
 @dataclass(frozen=True)

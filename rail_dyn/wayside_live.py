@@ -20,7 +20,7 @@ from cyclonedds.core import Listener
 from cyclonedds.internal import InvalidSample
 from msg_adapters.dds import DdsNode
 from msg_adapters.qos import reliable
-from msg_adapters.topics import CRIBS, Topic, resolve
+from msg_adapters.topics import CRIBS, SUBSCRIBER_DEPTH, Topic, resolve
 
 from .impact_detector import DetectorParams, WheelPassage
 from .wayside_feed import CribFeed
@@ -51,7 +51,7 @@ class LiveDetector:
         self.lost = False
         self.last_data = time.monotonic()
         self.imu_readers: dict[str, object] = {}
-        rel = reliable(1000)
+        rel = reliable(SUBSCRIBER_DEPTH)
         self._imu_prefix = "rt" + resolve(namespace, "wayside/")
         self._pubs = BuiltinDataReader(self.node.dp, BuiltinTopicDcpsPublication)
         self.node.reader(Topic(resolve(namespace, CRIBS), "sensor_msgs/msg/JointState", rel),
@@ -73,13 +73,13 @@ class LiveDetector:
     def discover(self) -> None:
         """Subscribe to every ``<ns>/wayside/<sensor>/imu/data_raw`` published on the domain."""
         for p in self._pubs.take(N=1000):
-            name = getattr(p, "topic_name", "")
+            name = getattr(p, "topic_name", None) or ""
             if not (name.startswith(self._imu_prefix) and name.endswith("/imu/data_raw")):
                 continue
             sensor = name[len(self._imu_prefix):-len("/imu/data_raw")]
             if sensor in self.imu_readers or "/" in sensor:
                 continue
-            topic = Topic(name[2:], "sensor_msgs/msg/Imu", reliable(1000))
+            topic = Topic(name[2:], "sensor_msgs/msg/Imu", reliable(SUBSCRIBER_DEPTH))
             self.imu_readers[sensor] = self.node.reader(
                 topic, Listener(on_data_available=lambda r, n=sensor: self._on_imu(n, r)))
 

@@ -10,10 +10,12 @@ import sys
 import time
 
 import rclpy
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-from msg_adapters.topics import impacts_topic, resolve
+from msg_adapters.qos import reliable
+from msg_adapters.topics import SUBSCRIBER_DEPTH, impacts_topic, resolve
 from rail_dyn import load_scenario
 from rail_dyn.ros.detector_node import SUMMARY_NAME
 from rail_dyn.ros.qos_map import msg_class, to_rclpy
@@ -31,7 +33,7 @@ def main(scenario: str, namespace: str, out: str, idle: float) -> int:
     impacts = []
 
     def on_raw(name, data):
-        got[name].append(bytes(data).hex())
+        got[name].append(bytes(data))
         state["last"], state["any"] = time.monotonic(), True
 
     def on_impacts(msg):
@@ -40,23 +42,31 @@ def main(scenario: str, namespace: str, out: str, idle: float) -> int:
                             "values": {kv.key: kv.value for kv in st.values}})
             state["summary"] |= st.name == SUMMARY_NAME
 
-    for t in topics.values():
+    for t in topics.values():  # deep: this Python helper is slower than the publisher
+        qos = to_rclpy(t.qos if t.name == "/clock" else reliable(SUBSCRIBER_DEPTH))
         node.create_subscription(msg_class(t.type), t.name, lambda d, n=t.name: on_raw(n, d),
-                                 to_rclpy(t.qos), raw=True)
+                                 qos, raw=True)
     it = impacts_topic(namespace)
     node.create_subscription(msg_class(it.type), it.name, on_impacts, to_rclpy(it.qos))
     hashes = {}
     print("ready", flush=True)
     t0 = time.monotonic()
+    polled = 0.0
+    executor = EventsExecutor()  # rclpy's fast executor: a slow helper would lose samples
+    executor.add_node(node)
     while time.monotonic() - t0 < 300 and not stop["now"]:
-        rclpy.spin_once(node, timeout_sec=0.05)
-        for t in topics.values():
-            for info in node.get_publishers_info_by_topic(t.name):
-                hashes[t.name] = str(info.topic_type_hash)
-        if state["summary"] or (state["any"] and time.monotonic() - state["last"] > idle):
+        executor.spin_once(timeout_sec=0.05)
+        if time.monotonic() - polled > 1.0:  # graph queries are slow: once a second
+            polled = time.monotonic()
+            for t in topics.values():
+                for info in node.get_publishers_info_by_topic(t.name):
+                    hashes[t.name] = str(info.topic_type_hash)
+        quiet = time.monotonic() - state["last"]
+        if state["any"] and (quiet > idle or (state["summary"] and quiet > 1.0)):
             break
     with open(out, "w") as f:
-        json.dump({"topics": got, "impacts": impacts, "hashes": hashes,
+        json.dump({"topics": {k: [b.hex() for b in v] for k, v in got.items()},
+                   "impacts": impacts, "hashes": hashes,
                    "impacts_topic": resolve(namespace, "wayside/impacts")}, f)
     node.destroy_node()
     rclpy.shutdown()

@@ -8,9 +8,9 @@ equals ``rail-dyn detect`` on a bag of the same run. Run it with ``use_sim_time:
 """
 
 import sys
+import time
 
 import rclpy
-from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -18,7 +18,7 @@ from rclpy.signals import SignalHandlerOptions
 from msg_adapters import cdr
 from msg_adapters import messages as mk
 from msg_adapters.qos import reliable
-from msg_adapters.topics import CRIBS, IMPACTS, impacts_topic, resolve
+from msg_adapters.topics import CRIBS, IMPACTS, SUBSCRIBER_DEPTH, impacts_topic, resolve
 
 from ..errors import RailDynError
 from ..impact_detector import DetectorParams, WheelPassage
@@ -64,18 +64,17 @@ class DetectorNode(Node):
         self.sim_ns = sim_ns
         self.feed = self._new_feed()
         self.finished_at = None      # stamp of the simulator's end-of-run message
+        self._stalled_since = None
         self.imu_subs = {}
         self._imu_prefix = resolve(sim_ns, "wayside/")
         self.pub = self.create_publisher(msg_class("diagnostic_msgs/msg/DiagnosticArray"),
                                          IMPACTS, to_rclpy(impacts_topic("").qos))
         self.create_subscription(msg_class("sensor_msgs/msg/JointState"),
                                  resolve(sim_ns, CRIBS), self.on_cribs,
-                                 to_rclpy(reliable(1000)))
+                                 to_rclpy(reliable(SUBSCRIBER_DEPTH)))
         self.create_subscription(msg_class("diagnostic_msgs/msg/DiagnosticArray"),
                                  "/diagnostics", self.on_diagnostics, to_rclpy(reliable(10)))
-        # wall-clock timer: with use_sim_time a ROS-time timer would wait for /clock
-        self.create_timer(0.1, self.discover, clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.discover()
+        self.discover()  # and again from the spin loop (wall clock), as topics appear
         self.get_logger().info(f"listening on {resolve(sim_ns, CRIBS)}; warn "
                                f"{self.params.warn_n / 1e3:.0f} kN, error "
                                f"{self.params.error_n / 1e3:.0f} kN")
@@ -93,7 +92,7 @@ class DetectorNode(Node):
                 continue
             self.imu_subs[sensor] = self.create_subscription(
                 msg_class("sensor_msgs/msg/Imu"), name,
-                lambda m, n=sensor: self.on_imu(n, m), to_rclpy(reliable(1000)))
+                lambda m, n=sensor: self.on_imu(n, m), to_rclpy(reliable(SUBSCRIBER_DEPTH)))
 
     # ---- callbacks
     def on_cribs(self, msg) -> None:
@@ -123,6 +122,21 @@ class DetectorNode(Node):
                 f.last_stamp >= self.finished_at and not f.pending:
             self.end_run()
 
+    def end_if_stalled(self, grace_s: float = 2.0) -> None:
+        """Run over, but samples still wait for an accelerometer that will not deliver
+        (e.g. its subscription matched after the run): end it after ``grace_s`` of wall time."""
+        f = self.feed
+        if self.finished_at is None or f.last_stamp is None or f.last_stamp < self.finished_at:
+            self._stalled_since = None
+            return
+        now = time.monotonic()
+        self._stalled_since = self._stalled_since or now
+        if now - self._stalled_since > grace_s:
+            self.get_logger().warning(f"{len(f.pending)} crib samples still wait for "
+                                      f"accelerometer samples {grace_s:g} s after the run's "
+                                      f"end: reporting without them")
+            self.end_run()
+
     def end_run(self) -> None:
         if self.feed.detector is None:
             return
@@ -133,6 +147,7 @@ class DetectorNode(Node):
         self.get_logger().info(summary["message"])
         self.feed = self._new_feed()
         self.finished_at = None
+        self._stalled_since = None
 
     def publish(self, passages: list[WheelPassage]) -> None:
         for w in passages:
@@ -144,6 +159,21 @@ class DetectorNode(Node):
                 self.get_logger().info(text)
             else:
                 self.get_logger().warning(text)
+
+
+def _executor():
+    """rclpy's events executor where it exists (Jazzy 7.1: experimental): several times less
+    overhead a message than the default executor. A subscriber that falls more than the
+    publishers' depth (1000) behind loses samples at the publisher, so speed matters here."""
+    import os
+    if os.environ.get("RAIL_DYN_EXECUTOR") != "single":
+        try:
+            from rclpy.experimental import EventsExecutor
+            return EventsExecutor()
+        except ImportError:
+            pass
+    from rclpy.executors import SingleThreadedExecutor
+    return SingleThreadedExecutor()
 
 
 def main(args=None):
@@ -158,8 +188,15 @@ def main(args=None):
         except RailDynError as exc:
             print(f"rail_dyn_impact_detector: {exc}", file=sys.stderr)
             return 2
+        executor = _executor()
+        executor.add_node(node)
+        polled = 0.0
         while rclpy.ok() and not stop():
-            rclpy.spin_once(node, timeout_sec=0.1)
+            executor.spin_once(timeout_sec=0.05)
+            if time.monotonic() - polled > 0.1:
+                polled = time.monotonic()
+                node.discover()
+                node.end_if_stalled()
         node.end_run()
         node.pub.wait_for_all_acked(Duration(seconds=2.0))
         return 0
