@@ -100,6 +100,18 @@ def live_values(impacts):
                   key=lambda v: (v["wheel_id"], v["side"]))
 
 
+def offline_log_lines(bag):
+    """The detector node's log line of each passage, from the offline detector on ``bag``."""
+    passages, _ = replay(bag)
+    return sorted(f"{w.wheel} {w.side}: {w.level}, peak {w.peak_n / 1e3:.1f} kN, ratio "
+                  f"{w.impact_ratio:.2f}" for w in passages)
+
+
+def logged_passages(lines):
+    """The passages a detector node logged (its lines after ``]: axle_``)."""
+    return sorted(line.split("]: ", 1)[1] for _, line in lines.lines if "]: axle_" in line)
+
+
 def _finish(p, timeout=120):
     try:
         p.wait(timeout=timeout)
@@ -178,13 +190,8 @@ def test_simulator_first_then_detectors_joining_before_and_during_the_passage(tm
         p.send_signal(signal.SIGINT)
         _finish(p, 30)
         assert p.returncode == 0
-    passages, _ = replay(bag)
-    want = sorted(f"{w.wheel} {w.side}: {w.level}, peak {w.peak_n / 1e3:.1f} kN, ratio "
-                  f"{w.impact_ratio:.2f}" for w in passages)
-
-    def reported(lines):
-        return sorted(line.split("]: ", 1)[1] for _, line in lines.lines
-                      if "]: axle_" in line)
+    want = offline_log_lines(bag)
+    reported = logged_passages
     assert "joined late" not in fl.text()
     assert reported(fl) == want and len(want) == 4
     assert "joined late: first crib sample at sim time" in el.text(), el.text()
@@ -253,11 +260,8 @@ def _cyclone_to_rclpy(tmp_path):
     det.send_signal(signal.SIGINT)
     _finish(det, 30)
     assert det.returncode == 0, dl.text()
-    passages, _ = replay(bag)
-    want = sorted(f"{w.wheel} {w.side}: {w.level}, peak {w.peak_n / 1e3:.1f} kN, ratio "
-                  f"{w.impact_ratio:.2f}" for w in passages)
-    reported = sorted(line.split("]: ", 1)[1] for _, line in dl.lines if "]: axle_" in line)
-    assert reported == want and len(want) == 4, dl.text()
+    want = offline_log_lines(bag)
+    assert logged_passages(dl) == want and len(want) == 4, dl.text()
     assert "Traceback" not in dl.text()
 
 
