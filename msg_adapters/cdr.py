@@ -20,6 +20,8 @@ from __future__ import annotations
 import struct
 from typing import Any, Callable, Mapping, Sequence
 
+import numpy as np
+
 __all__ = ["encode", "ENCODERS", "clock", "wrench_stamped", "imu_accel", "joint_state",
            "diagnostic_array", "CdrError"]
 
@@ -193,6 +195,24 @@ def _pad_to(offset: int, n: int) -> bytes:
     return b"\x00" * (-offset % n)
 
 
+def _many(template: bytes, ns, columns) -> list[bytes]:
+    """S messages of one fixed layout: ``template`` with the stamp (bytes 4-12) and the
+    doubles at the byte offsets of ``columns`` ({offset: (S,) or (S, k) values}) replaced,
+    row by row, in one pass of NumPy over the S x len(template) bytes."""
+    ns = np.asarray(ns, dtype=np.int64)
+    S, L = ns.size, len(template)
+    buf = np.empty((S, L), dtype=np.uint8)
+    buf[:] = np.frombuffer(template, dtype=np.uint8)
+    stamp = np.empty((S, 2), dtype="<u4")
+    stamp[:, 0], stamp[:, 1] = np.divmod(ns, 1_000_000_000)
+    buf[:, 4:12] = stamp.view(np.uint8).reshape(S, 8)
+    for off, vals in columns.items():
+        v = np.ascontiguousarray(np.asarray(vals, dtype="<f8").reshape(S, -1))
+        buf[:, off:off + 8 * v.shape[1]] = v.view(np.uint8).reshape(S, -1)
+    raw = buf.tobytes()
+    return [raw[i * L:(i + 1) * L] for i in range(S)]
+
+
 class _Stamped:
     """Header (stamp + a fixed frame_id) followed by 8-aligned doubles."""
 
@@ -200,6 +220,7 @@ class _Stamped:
         frame = _frame(frame_id)
         self.frame = frame + _pad_to(8 + len(frame), 8)
         self.body = struct.Struct(f"<{n_doubles}d")
+        self.start = 12 + len(self.frame)  # byte offset of the first double
 
 
 class wrench_stamped(_Stamped):
@@ -211,6 +232,10 @@ class wrench_stamped(_Stamped):
     def __call__(self, ns: int, fz: float) -> bytes:
         return (_HEADER + _TIME.pack(*_split_ns(ns)) + self.frame
                 + self.body.pack(0.0, 0.0, fz, 0.0, 0.0, 0.0))
+
+    def many(self, ns, fz) -> list[bytes]:
+        """The messages of stamps ``ns`` (S,) and forces ``fz`` (S,) at once."""
+        return _many(self(0, 0.0), ns, {self.start + 16: fz})
 
 
 class imu_accel(_Stamped):
@@ -226,6 +251,10 @@ class imu_accel(_Stamped):
     def __call__(self, ns: int, az: float) -> bytes:
         return (_HEADER + _TIME.pack(*_split_ns(ns)) + self.frame
                 + self.body.pack(*self.pre, az, *self.post))
+
+    def many(self, ns, az) -> list[bytes]:
+        """The messages of stamps ``ns`` (S,) and accelerations ``az`` (S,) at once."""
+        return _many(self(0, 0.0), ns, {self.start + 8 * len(self.pre): az})
 
 
 class joint_state:
@@ -263,6 +292,20 @@ class joint_state:
                 out.append(self.seq.pack(*values))
                 off += 8 * n
         return b"".join(out)
+
+    def many(self, ns, position=None, velocity=None, effort=None) -> list[bytes]:
+        """The messages of stamps ``ns`` (S,) and the carried sequences (S, n) at once."""
+        zeros = [0.0] * self.n
+        args = [zeros if c else () for c in self.flags]
+        template = self(0, *args)
+        columns, off = {}, self.offset  # offsets in the CDR payload, as in __call__
+        for carried, values in zip(self.flags, (position, velocity, effort)):
+            off += -off % 4 + 4
+            if carried and self.n:
+                off += -off % 8
+                columns[4 + off] = values  # + the encapsulation header
+                off += 8 * self.n
+        return _many(template, ns, columns)
 
 
 def diagnostic_array(msg: Mapping[str, Any]) -> bytes:

@@ -115,7 +115,7 @@ def cmd_run(args) -> int:
     if summ.stopped_early:
         what = (f"bag closed and complete ({bag.message_count} messages) in {args.out}"
                 if bag else "stopped")
-        print(f"\ninterrupted at t = {svc.sim.t:.6f} s: {what}", file=sys.stderr)
+        print(f"\ninterrupted at t = {summ.sim_time_s:.6f} s: {what}", file=sys.stderr)
         return 130
     print(f"  {summ.steps} steps, {summ.sim_time_s:.4f} s simulated in {summ.wall_s:.1f} s "
           f"({summ.steps_per_second:,.0f} steps/s, real-time factor "

@@ -12,6 +12,7 @@ from collections import OrderedDict
 
 import numpy as np
 
+from .basis_cache import load_or_compute
 from .contact import RAIL_OF_WHEEL
 from .modal_track import DiscreteModal, ModalBasis, modal_basis
 
@@ -35,10 +36,15 @@ def _cached_basis(M, C, K, cutoff_hz, zone, mirror) -> ModalBasis:
             key.update(np.ascontiguousarray(part).tobytes())
     key.update(repr(cutoff_hz).encode())
     key.update(np.asarray(zone, dtype=np.int64).tobytes())
-    key.update(b"mirror" if mirror is not None else b"plain")
+    if mirror is None:
+        key.update(b"plain")
+    else:
+        for part in mirror:
+            key.update(np.ascontiguousarray(part).tobytes())
     k = key.hexdigest()
-    if k not in _BASES:
-        _BASES[k] = modal_basis(M, C, K, cutoff_hz, zone, mirror)
+    if k not in _BASES:  # in memory, else on disk (basis_cache.py), else computed
+        _BASES[k] = load_or_compute(
+            k, lambda: modal_basis(M, C, K, cutoff_hz, zone, mirror))
         while len(_BASES) > 4:
             _BASES.popitem(last=False)
     _BASES.move_to_end(k)
@@ -65,6 +71,8 @@ def wheel_zone(system, margin_m: float = 0.1) -> np.ndarray:
 
 #: steps per block of the block kernel (round-off level effect only; 32 measured fastest here)
 BLOCK_STEPS = 32
+#: the per-step kernel where the modal state is recorded more often than every this many steps
+PER_STEP_BELOW = 3
 #: largest Markov-parameter table of the block kernel, bytes
 BLOCK_TABLE_BYTES = 64 * 2**20
 
@@ -185,7 +193,7 @@ class ModalStepper:
         self._rows_cache.clear()
 
     # ---- stepping
-    def run(self, m: int, off, slot) -> None:
+    def run(self, m: int, off, slot, rec) -> None:
         sim = self.sim
         kw = sim._k
         sysm = sim.system
@@ -194,7 +202,10 @@ class ModalStepper:
                 self.row_of, self.paired)
         coeffs = (self.lam[0], self.lam[1], self.mu[0], self.mu[1], self.pred[0], self.pred[1],
                   self.pred_b[0], self.pred_b[1])
-        if self.tables is not None and self.use_blocks:
+        # outputs with the state every few steps end a block each: the per-step kernel is
+        # then faster (measured: same speed as blocks at an output every 2-4 steps)
+        short = rec.with_state and rec.ctl[1] < PER_STEP_BELOW
+        if self.tables is not None and self.use_blocks and not short:
             from .kernels.modal_block import run_steps_block as kernel
             (pw_r, pw_i), ((E0, W0, H0), (E1, W1, H1)) = self.tables
             head = head + (self.k_mid,) + coeffs + (pw_r, pw_i, E0, E1, W0, W1, H0, H1,
@@ -208,7 +219,7 @@ class ModalStepper:
                kw["elem_u"], kw["rail_of_wheel"], kw["pow_h"], kw["x0"], kw["x_offset"],
                sysm.x_start(sim.j0), kw["h"], kw["V"], kw["dt"], kw["k_spring"], kw["nm"],
                kw["predict"], kw["centre"], sim.peak_force, sim.min_force, sim._last_force,
-               sim._last_overlap)
+               sim._last_overlap, rec.ctl, rec.step, rec.out, rec.state)
 
     def _check_zone(self, m: int) -> None:
         sim, sysm = self.sim, self.sim.system

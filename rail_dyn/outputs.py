@@ -28,6 +28,11 @@ class Result:
     @classmethod
     def from_samples(cls, samples: list[dict], sim, peak=None, minimum=None) -> "Result":
         data = {k: np.array([s[k] for s in samples]) for k in samples[0]}
+        return cls.from_arrays(data, sim, peak, minimum)
+
+    @classmethod
+    def from_arrays(cls, data: dict, sim, peak=None, minimum=None) -> "Result":
+        """From arrays with a leading sample axis (``Simulation.record``)."""
         sc = sim.scenario
         meta = {"scenario": sc.name, "speed_kmh": sc.speed_kmh, "dt_s": sim.dt,
                 "static_wheel_load_n": sim.system.static_load,

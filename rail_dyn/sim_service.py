@@ -15,6 +15,8 @@ import time
 from dataclasses import dataclass
 from typing import Callable, Optional, Sequence
 
+import numpy as np
+
 from msg_adapters import cdr
 from msg_adapters import messages as mk
 from msg_adapters.topics import CRIBS, DIAGNOSTICS, SLEEPERS, WHEELS, Topic, simulator_topics
@@ -120,56 +122,68 @@ class SimulatorService:
         """Simulated time of the current step, exact: step counter x dt (ns)."""
         return self.sim.step_index * self.dt_ns
 
-    def sample_messages(self, sample: dict) -> list[tuple[Topic, bytes]]:
-        """The messages of one output sample (CDR, encoders prepared per topic)."""
-        ns = self.stamp_ns()
+    def block_messages(self, block: dict) -> list[tuple[Topic, list, Optional[np.ndarray]]]:
+        """The messages of a block of output samples (``Simulation.record`` arrays), per
+        topic: (topic, S CDR messages, which samples carry one: None for all), encoded in
+        bulk, in the order a sample's messages are published."""
+        steps = np.asarray(block["step"], dtype=np.int64)
+        ns = steps * self.dt_ns
         enc = self._encoders
-        out = [(self.topics["/clock"], cdr.clock(ns))]
-        force = sample["contact_force"]
+        out = [(self.topics["/clock"], [cdr.clock(int(x)) for x in ns], None)]
+        force = block["contact_force"]
         for i, (topic, e) in enumerate(enc["wheels"]):
-            out.append((topic, e(ns, float(force[i]))))
+            out.append((topic, e.many(ns, force[:, i]), None))
         for s, topic, e in enc["imus"]:
-            acc = sample[f"sensor.{s.name}.acceleration"]
-            if math.isnan(acc):
-                continue  # sensor not in the window yet: no reading
-            out.append((topic, e(ns, -float(acc))))  # z up
+            acc = block[f"sensor.{s.name}.acceleration"]
+            have = ~np.isnan(acc)  # no reading while the sensor is outside the window
+            out.append((topic, e.many(ns, -acc), None if have.all() else have))  # z up
         if self.sleeper_sensors:
-            pos, vel, eff = [], [], []
-            for s in self.sleeper_sensors:
-                d = sample[f"sensor.{s.name}.displacement"]
-                v = sample[f"sensor.{s.name}.velocity"]
-                f = sample[f"sensor.{s.name}.force"]
-                for k in (0, 1):  # z up: displacement and velocity negated, force compression +
-                    pos.append(-float(d[k]))
-                    vel.append(-float(v[k]))
-                    eff.append(float(f[k]))
-            out.append((self.topics[SLEEPERS], enc["sleepers"](ns, pos, vel, eff)))
+            # z up: displacement and velocity negated, force compression positive
+            pos = np.concatenate([-block[f"sensor.{s.name}.displacement"]
+                                  for s in self.sleeper_sensors], 1)
+            vel = np.concatenate([-block[f"sensor.{s.name}.velocity"]
+                                  for s in self.sleeper_sensors], 1)
+            eff = np.concatenate([block[f"sensor.{s.name}.force"]
+                                  for s in self.sleeper_sensors], 1)
+            out.append((self.topics[SLEEPERS], enc["sleepers"].many(ns, pos, vel, eff), None))
         if self.crib_sensors:  # effort: load on the rail between the crib's gauges, N
-            eff = [float(sample[f"sensor.{s.name}.force"]) for s in self.crib_sensors]
-            out.append((self.topics[CRIBS], enc["cribs"](ns, (), (), eff)))
+            eff = np.stack([block[f"sensor.{s.name}.force"] for s in self.crib_sensors], 1)
+            out.append((self.topics[CRIBS], enc["cribs"].many(ns, None, None, eff), None))
         return out
 
-    def diagnostics_message(self, final: bool = False) -> tuple[Topic, bytes]:
+    def sample_messages(self, sample: dict) -> list[tuple[Topic, bytes]]:
+        """The messages of one output sample (``Simulation.sample``), in publishing order."""
+        block = {k: np.asarray(v)[None] for k, v in sample.items()}
+        return [(topic, data[0]) for topic, data, have in self.block_messages(block)
+                if have is None or have[0]]
+
+    def diagnostics_message(self, stamp_ns: Optional[int] = None,
+                            final: bool = False) -> tuple[Topic, bytes]:
+        """The simulator's status at the sample of ``stamp_ns`` (default: the current step)."""
         wall = max(1e-9, time.monotonic() - self._t0)
-        sim = self.sim
+        stamp_ns = self.stamp_ns() if stamp_ns is None else stamp_ns
+        steps = stamp_ns // self.dt_ns
+        t = steps * self.sim.dt
         status = {"level": "OK", "name": "rail_dyn: simulator",
                   "message": "finished" if final else "stepping",
                   "hardware_id": self.scenario.name,
-                  "values": {"sim_time_s": f"{sim.t:.9f}", "dt_s": f"{sim.dt:.3e}",
-                             "steps": sim.step_index,
-                             "steps_per_second": f"{sim.step_index / wall:.1f}",
-                             "real_time_factor": f"{sim.t / wall:.4g}",
+                  "values": {"sim_time_s": f"{t:.9f}", "dt_s": f"{self.sim.dt:.3e}",
+                             "steps": steps,
+                             "steps_per_second": f"{steps / wall:.1f}",
+                             "real_time_factor": f"{t / wall:.4g}",
                              "speed_kmh": f"{self.scenario.speed_kmh:g}"}}
         return (self.topics[DIAGNOSTICS],
                 serialize("diagnostic_msgs/msg/DiagnosticArray",
-                          mk.diagnostic_array(self.stamp_ns(), [status])))
+                          mk.diagnostic_array(stamp_ns, [status])))
 
     def run(self, sinks: Sequence, *, distance: Optional[float] = None, pace: float = 0.0,
             progress: Optional[Callable[[float], None]] = None,
             should_stop: Callable[[], bool] = lambda: False) -> RunSummary:
         """Step to ``distance`` (default: the scenario's), publishing every output sample to
         every sink. ``pace`` > 0 holds simulated time to ``pace`` x wall time (1.0 = real
-        time); 0 runs as fast as possible. ``should_stop`` is polled between samples."""
+        time); 0 runs as fast as possible. ``should_stop`` is polled after each published
+        sample; the run ends there (the kernel records ahead, in blocks of up to 256 samples,
+        and what it ran beyond the last published sample is dropped)."""
         if pace < 0 or not math.isfinite(pace):
             raise ScenarioError(f"pace: got {pace!r}; allowed: >= 0 (0: as fast as possible)")
         sim = self.sim
@@ -181,28 +195,49 @@ class SimulatorService:
         count = 0
         k = 0
         stopped = False
-        tick = max(1, (n_total // self.every) // 100)
+        n_samples = n_total // self.every + 1
+        tick = max(1, n_samples // 100)
+        # samples a kernel call: long calls; short ones when paced, so that publishing keeps
+        # to the pace within about a millisecond of simulated time
+        piece = self.every * (max(1, int(1e-3 / (self.every * sim.dt))) if pace > 0 else 256)
+        block = {k_: np.asarray(v)[None] for k_, v in sim.sample().items()}
+        last = sim.step_index
         try:
             while True:
-                for topic, data in self.sample_messages(sim.sample()):
-                    ns = self.stamp_ns()
-                    for s in sinks:
-                        s.write(topic, data, ns)
-                    count += 1
-                if k % self.diag_every == 0:
-                    topic, data = self.diagnostics_message()
-                    for s in sinks:
-                        s.write(topic, data, self.stamp_ns())
-                    count += 1
-                if progress is not None and k % tick == 0:
-                    progress(min(1.0, sim.step_index / max(1, n_total)))
-                k += 1
-                if sim.step_index >= n_total:
+                ns_all = np.asarray(block["step"], dtype=np.int64) * self.dt_ns
+                per_topic = self.block_messages(block)
+                for i in range(ns_all.size):
+                    ns = int(ns_all[i])
+                    for topic, data, have in per_topic:
+                        if have is None or have[i]:
+                            for s in sinks:
+                                s.write(topic, data[i], ns)
+                            count += 1
+                    if k % self.diag_every == 0:
+                        topic, data = self.diagnostics_message(ns)
+                        for s in sinks:
+                            s.write(topic, data, ns)
+                        count += 1
+                    last = int(block["step"][i])
+                    if progress is not None and k % tick == 0:
+                        progress(min(1.0, last / max(1, n_total)))
+                    k += 1
+                    if should_stop():  # after this sample (the kernel may have run ahead)
+                        stopped = True
+                        break
+                left = n_total - sim.step_index
+                if stopped or left <= 0:
                     break
-                if should_stop():
-                    stopped = True
-                    break
-                sim.step(min(self.every, n_total - sim.step_index))
+                n = min(piece, left)
+                if n % self.every and n > self.every:
+                    n -= n % self.every  # the last sample at the end of the run
+                if n >= self.every:
+                    block = sim.record(n, self.every, ("sensors",))
+                else:
+                    sim.step(n)
+                    block = {}
+                if not block or int(block["step"][-1]) != sim.step_index:
+                    block = _with_sample(block, sim.sample())
                 if pace > 0:
                     ahead = sim.t / pace - (time.monotonic() - t0)
                     if ahead > 0:
@@ -217,7 +252,15 @@ class SimulatorService:
                 s.close()
         if progress is not None and not stopped:
             progress(1.0)
-        return RunSummary(steps=sim.step_index, sim_time_s=sim.t,
+        return RunSummary(steps=last, sim_time_s=last * sim.dt,
                           wall_s=time.monotonic() - t0, messages=count,
                           peak_contact_force_n=[float(x) for x in sim.peak_force],
                           stopped_early=stopped)
+
+
+def _with_sample(block: dict, sample: dict) -> dict:
+    """``block`` with one more sample (a ``Simulation.sample`` dict) appended."""
+    one = {k: np.asarray(v)[None] for k, v in sample.items()}
+    if not block:
+        return one
+    return {k: np.concatenate([v, one[k]]) for k, v in block.items() if k in one}

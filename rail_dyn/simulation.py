@@ -18,6 +18,7 @@ import numpy as np
 from .contact import RAIL_OF_WHEEL, ContactState
 from .integrators import BandedNewmark, DenseNewmark, NewmarkConstants
 from .outputs import Result
+from .recording import GROUPS, Recorder, Recording
 from .scenario import Scenario
 from .statics import StaticState, solve_static
 from .system import CoupledSystem
@@ -74,6 +75,7 @@ class Simulation:
         if sc.integrator.kernel == "auto" and self.kernel == "modal" and (
                 sc.track.mode != "endless" or sysm.layout.n_dof > AUTO_MODAL_MAX_DOF):
             self.kernel = "compiled"  # the decomposition would cost more than it saves
+        self._idle = Recording(1, 1)  # a kernel call that records nothing
         if self.kernel in ("compiled", "modal"):
             self._setup_compiled(nm)
         if self.kernel == "modal":
@@ -116,6 +118,42 @@ class Simulation:
             self._step_chunks(n, self._md.run)
         else:
             self._step_reference(n)
+
+    def record(self, n: int, every: int = 1, groups=GROUPS) -> dict:
+        """Advance ``n`` steps; return the outputs at steps ``step_index + every``, ``+ 2
+        every``, ... (those within the n steps) as arrays with a leading sample axis: the
+        keys and values of :meth:`sample`, the track outputs limited to ``groups`` (of
+        'rail', 'sleepers', 'sensors'). The kernels record them as they step
+        (``recording.py``); the reference kernel samples."""
+        if n < 1 or every < 1:
+            raise ValueError(f"n, every: got {n}, {every}; allowed: >= 1")
+        if self.kernel == "reference":
+            return self._record_by_sampling(n, every, groups)
+        recorder = getattr(self, "_recorder", None)
+        if recorder is None or (recorder.every, recorder.groups) != (every, tuple(groups)):
+            recorder = self._recorder = Recorder(self, every, groups)
+        run = self._run_compiled if self.kernel == "compiled" else self._md.run
+        blocks = self._step_chunks(n, run, recorder)
+        blocks = [b for b in blocks if b["t"].size]
+        if not blocks:
+            return {}
+        if len(blocks) == 1:
+            return blocks[0]
+        return {k: np.concatenate([b[k] for b in blocks]) for k in blocks[0]}
+
+    def _record_by_sampling(self, n: int, every: int, groups) -> dict:
+        samples = []
+        done = 0
+        while done + every <= n:
+            self.step(every)
+            done += every
+            samples.append(self.sample())
+        if done < n:
+            self.step(n - done)
+        if not samples:
+            return {}
+        keep = _group_filter(self.scenario, groups)
+        return {k: np.array([s[k] for s in samples]) for k in samples[0] if keep(k)}
 
     # ------------------------------------------------------------- compiled
     def _setup_compiled(self, nm) -> None:
@@ -246,7 +284,7 @@ class Simulation:
                 off[sel, slot[i]] += rail.depth(xw[sel, None] + con.s[None, :])
         return off, slot, k
 
-    def _run_compiled(self, m: int, off, slot) -> None:
+    def _run_compiled(self, m: int, off, slot, rec: Recording) -> None:
         from .kernels.compiled import run_steps
         kw = self._k
         run_steps(m, self.step_index, self.u, self.v, self.a, self.uv, self.vv, self.av,
@@ -256,7 +294,7 @@ class Simulation:
                   kw["pow_h"], kw["x0"], kw["x_offset"], self.system.x_start(self.j0),
                   kw["h"], kw["V"], kw["dt"], kw["k_spring"], kw["nm"], kw["predict"],
                   kw["centre"], self.peak_force, self.min_force, self._last_force,
-                  self._last_overlap)
+                  self._last_overlap, rec.ctl, rec.step, rec.out, rec.state, rec.dofs)
 
     def _steps_to_next_cut(self, limit: int) -> int:
         sysm = self.system
@@ -272,18 +310,32 @@ class Simulation:
             first_cut += 1
         return max(1, min(limit, first_cut - self.step_index))
 
-    def _step_chunks(self, n: int, run_chunk) -> None:
-        """Steps in chunks between cuts; ``run_chunk(m, offsets, slot)`` steps m times."""
+    def _step_chunks(self, n: int, run_chunk, recorder: Optional[Recorder] = None) -> list:
+        """Steps in chunks between cuts; ``run_chunk(m, offsets, slot, recording)`` steps m
+        times. With a ``recorder``, its output steps are recorded; returns a block of sample
+        arrays a chunk (``Recorder.flush``)."""
         sysm = self.system
         V, dt = self.scenario.speed, self.dt
+        blocks = []
+        next_step = self.step_index + (recorder.every if recorder else 0)
         while n > 0:
             while sysm.shift_due(V * (self.step_index + 1) * dt, self.j0):
                 self._cut_and_merge()
-            m = self._steps_to_next_cut(min(n, 2000))
+            m = min(n, 2000)
+            if recorder is not None:
+                m = recorder.limit(m, next_step)
+            m = self._steps_to_next_cut(m)
             off, slot, m = self._geometry(self.step_index + 1, m)
-            run_chunk(m, off, slot)
+            if recorder is not None:
+                recorder.prepare(m, next_step)
+                run_chunk(m, off, slot, recorder.rec)
+                next_step = int(recorder.rec.ctl[0])
+            else:
+                run_chunk(m, off, slot, self._idle)
             self.step_index += m
             n -= m
+            if recorder is not None:
+                blocks.append(recorder.flush())
         # a contact state for sample(): the force and overlap of the last step as the kernel
         # computed them, and the element under each wheel centre (all sample() needs)
         con = sysm.contact
@@ -298,6 +350,7 @@ class Simulation:
             spring_force=np.zeros((4, con.s.size)), element=element, xi=xi,
             u_dofs=np.zeros((4, 2, 4), dtype=np.int64), moments=np.zeros((4, 2, 4)),
             pow_h=self._k["pow_h"], elem_dofs=sysm.elem_dofs)
+        return blocks
 
     # ------------------------------------------------------------ reference
     def _step_reference(self, n: int) -> None:
@@ -343,6 +396,7 @@ class Simulation:
             self._md.fill(self._output_dofs(), self.u, self.v, self.a)
             self._md.fill(np.unique(dofs), self.u, self.v, self.a)
         out = {
+            "step": self.step_index,
             "t": self.t,
             "travel": self.travel,
             "contact_force": cs.force.copy(),
@@ -425,20 +479,34 @@ class Simulation:
         rate = self.scenario.output.rate_hz
         return 1 if rate is None else max(1, int(round(1.0 / (rate * self.dt))))
 
+    def _pieces(self, n: int, every: int, piece_samples: int) -> Iterator[dict]:
+        """Blocks of sample arrays over the next n steps: every ``every`` steps, the last at
+        step n, about ``piece_samples`` samples a block (recorded by the kernels)."""
+        done = 0
+        while done < n:
+            k = min(n - done, every * piece_samples)
+            if k >= every:
+                k -= k % every
+                block = self.record(k, every)
+            else:  # the end of the run between two output steps
+                self.step(k)
+                block = _as_block(self.sample())
+            done += k
+            yield block
+
     def stream(self, distance: Optional[float] = None, duration: Optional[float] = None,
                every: Optional[int] = None) -> Iterator[dict]:
-        """Yield a sample every ``every`` steps (default: the scenario's output rate), starting
-        with the initial state; stops after ``distance`` m (default: the scenario's) or
-        ``duration`` s of further travel."""
+        """Yield a sample (a :meth:`sample` dict) every ``every`` steps (default: the
+        scenario's output rate), starting with the initial state, the last at the end; stops
+        after ``distance`` m (default: the scenario's) or ``duration`` s of further travel.
+        Bounded memory: the kernels record a few hundred samples at a time."""
         n = self._steps_for(distance, duration)
         every = every or self.output_every()
         yield self.sample()
-        done = 0
-        while done < n:
-            k = min(every, n - done)
-            self.step(k)
-            done += k
-            yield self.sample()
+        for block in self._pieces(n, every, 256):
+            keys = list(block)
+            for i in range(block["t"].size):
+                yield {k: block[k][i] for k in keys}
 
     def run(self, distance: Optional[float] = None, duration: Optional[float] = None,
             every: Optional[int] = None,
@@ -448,18 +516,43 @@ class Simulation:
         n = self._steps_for(distance, duration)
         every = every or self.output_every()
         total = n // every + 1
-        tick = max(1, total // 100)
-        samples = []
-        for i, s in enumerate(self.stream(distance, duration, every)):
-            samples.append(s)
-            if progress is not None and i % tick == 0 and i < total - 1:
-                progress(i / max(1, total - 1))
+        blocks = [_as_block(self.sample())]
+        got = 1
+        for block in self._pieces(n, every, max(1, min(4096, total // 100))):
+            blocks.append(block)
+            got += block["t"].size
+            if progress is not None and got < total:
+                progress(got / total)
         if progress is not None:
             progress(1.0)
-        return Result.from_samples(samples, self, peak=self.peak_force.copy(),
-                                   minimum=self.min_force.copy())
+        data = {k: np.concatenate([b[k] for b in blocks]) for k in blocks[0]}
+        return Result.from_arrays(data, self, peak=self.peak_force.copy(),
+                                  minimum=self.min_force.copy())
 
     def __repr__(self) -> str:
         sc = self.scenario
         return (f"Simulation({sc.name!r}, V={sc.speed_kmh:g} km/h, dt={self.dt:.3e} s, "
                 f"{self.system.layout.n_dof} track DOFs, step {self.step_index})")
+
+
+def _group_filter(scenario, groups) -> Callable[[str], bool]:
+    """Which keys of ``Simulation.sample`` the output ``groups`` keep (the contact and vehicle
+    outputs always)."""
+    rail = {"rail_displacement", "rail_velocity", "rail_acceleration"}
+    sleepers = {"sleeper_index", "sleeper_displacement", "sleeper_velocity", "pad_force",
+                "sleeper_centre_displacement", "ballast_force"}
+
+    def keep(k: str) -> bool:
+        if k in rail:
+            return "rail" in groups
+        if k in sleepers:
+            return "sleepers" in groups
+        if k.startswith("sensor."):
+            return "sensors" in groups
+        return True
+    return keep
+
+
+def _as_block(sample: dict) -> dict:
+    """A :meth:`Simulation.sample` dict as a block of one sample."""
+    return {k: np.asarray(v)[None] for k, v in sample.items()}

@@ -126,3 +126,27 @@ def test_bad_messages_are_refused():
 
 def test_every_published_type_has_an_encoder():
     assert set(TYPES) == set(cdr.ENCODERS)
+
+
+@pytest.mark.parametrize("frame", ["", "a", "w1_left_contact", "crib_3_right"])
+def test_bulk_encoders_equal_the_per_message_ones(frame):
+    """``many`` (one NumPy pass over a block of samples) against the per-message encoders,
+    which equal rosbags (above): every string length, so every padding case."""
+    import numpy as np
+    rng = np.random.default_rng(len(frame))
+    S = 50
+    ns = rng.integers(0, 10**12, S)
+    v = rng.normal(size=S) * 1e5
+    for enc in (cdr.wrench_stamped(frame), cdr.imu_accel(frame)):
+        assert enc.many(ns, v) == [enc(int(t), float(x)) for t, x in zip(ns, v)]
+    for names in ([], ["x"], ["ab", "cde", "f"], ["sleeper_2/left", "sleeper_2/right"]):
+        for with_pos, with_vel in [(True, True), (False, False), (True, False)]:
+            enc = cdr.joint_state(frame, names, with_pos, with_vel)
+            P, V, E = (rng.normal(size=(S, len(names))) for _ in range(3))
+            got = enc.many(ns, P if with_pos else None, V if with_vel else None, E)
+            ref = [enc(int(ns[i]), list(P[i]) if with_pos else (),
+                       list(V[i]) if with_vel else (), list(E[i])) for i in range(S)]
+            assert got == ref, (names, with_pos, with_vel)
+    decoded = deserialize("geometry_msgs/msg/WrenchStamped",
+                          cdr.wrench_stamped(frame).many(ns[:1], v[:1])[0])
+    assert decoded.wrench.force.z == v[0] and decoded.header.frame_id == frame

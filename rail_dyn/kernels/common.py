@@ -122,3 +122,44 @@ def record_forces(force, last_force, peak, minf):
             peak[w] = force[w]
         if force[w] < minf[w]:
             minf[w] = force[w]
+
+
+@njit(cache=True, fastmath=True)
+def record_row(step, rec_ctl, rec_step, rec_out, force, overlap, uv, vv, av):
+    """At an output step (``step == rec_ctl[0]``): the contact and vehicle outputs into the
+    next row of ``rec_out`` (force 4, overlap 4, uv 10, vv 10, av 10), the step into
+    ``rec_step``; advances ``rec_ctl`` = (next output step, interval, rows filled, whether the
+    track state is recorded too). Returns the row written, -1 where this is not an output
+    step. The caller copies its track state."""
+    if step != rec_ctl[0]:
+        return -1
+    r = rec_ctl[2]
+    rec_step[r] = step
+    for w in range(4):
+        rec_out[r, w] = force[w]
+        rec_out[r, 4 + w] = overlap[w]
+    for j in range(10):
+        rec_out[r, 8 + j] = uv[j]
+        rec_out[r, 18 + j] = vv[j]
+        rec_out[r, 28 + j] = av[j]
+    rec_ctl[2] = r + 1
+    rec_ctl[0] = step + rec_ctl[1]
+    return r
+
+
+@njit(cache=True, fastmath=True)
+def record_modal(r, rec_state, er, ei, br, bi, prev_dof, prev_val, prev_n):
+    """The modal track state of output row r: eta, b (real and imaginary parts) and the loads
+    (count, DOFs, values) that the residual flexibility needs."""
+    m = er.shape[0]
+    for k in range(m):
+        rec_state[r, k] = er[k]
+        rec_state[r, m + k] = ei[k]
+        rec_state[r, 2 * m + k] = br[k]
+        rec_state[r, 3 * m + k] = bi[k]
+    o = 4 * m
+    nl = prev_n[0]
+    rec_state[r, o] = nl
+    for j in range(32):
+        rec_state[r, o + 1 + j] = prev_dof[j] if j < nl else -1.0
+        rec_state[r, o + 33 + j] = prev_val[j] if j < nl else 0.0

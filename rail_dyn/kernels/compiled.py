@@ -12,16 +12,20 @@ merging stays in Python between chunks.
 import numpy as np
 from numba import njit
 
-from .common import (first_element, predicted_wheel, record_forces, vehicle_step,
-                     wheel_contact)
+from .common import (first_element, predicted_wheel, record_forces, record_row,
+                     vehicle_step, wheel_contact)
 
 
 @njit(cache=True, fastmath=True)
 def run_steps(k_steps, step0, u, v, a, uv, vv, av, Ut, indptr, indices, mvals, cvals, b,
               veh_inv, veh_M, veh_C, gravity, G, s, circle_gap, offsets, slot,
               elem_u, rail_of_wheel, pow_h, x0, x_offset, x_start, h, V, dt, k_spring,
-              nm, predict, centre, peak, minf, last_force, last_overlap):
+              nm, predict, centre, peak, minf, last_force, last_overlap,
+              rec_ctl, rec_step, rec_out, rec_state, rec_dofs):
+    """``k_steps`` steps from ``step0``. At the output steps of ``rec_ctl`` (``record_row``)
+    the outputs are recorded, with u, v, a at ``rec_dofs`` as the track state."""
     n = u.shape[0]
+    nd = rec_dofs.shape[0]
     n_el = elem_u.shape[1]
     a0, a1, a2, a3, a4, a5 = nm[0], nm[1], nm[2], nm[3], nm[4], nm[5]
     half = 0.5 * dt * dt
@@ -96,3 +100,10 @@ def run_steps(k_steps, step0, u, v, a, uv, vv, av, Ut, indptr, indices, mvals, c
             a[i] = an
         vehicle_step(uv, vv, av, force, gravity, G, veh_inv, veh_M, veh_C, nm, fv, rv)
         record_forces(force, last_force, peak, minf)
+        r = record_row(step, rec_ctl, rec_step, rec_out, force, last_overlap, uv, vv, av)
+        if r >= 0:
+            for i in range(nd):
+                d = rec_dofs[i]
+                rec_state[r, i] = u[d]
+                rec_state[r, nd + i] = v[d]
+                rec_state[r, 2 * nd + i] = a[d]

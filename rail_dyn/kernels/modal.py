@@ -15,8 +15,8 @@ for tracks whose block tables would be too large (a long fixed track) and as its
 import numpy as np
 from numba import njit
 
-from .common import (first_element, predicted_wheel, record_forces, vehicle_step,
-                     wheel_contact)
+from .common import (first_element, predicted_wheel, record_forces, record_modal,
+                     record_row, vehicle_step, wheel_contact)
 
 
 @njit(cache=True, fastmath=True)
@@ -168,8 +168,12 @@ def run_steps_modal(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, n_sy
                     use_residual, prev_dof, prev_val, prev_n, uv, vv, av, veh_inv, veh_M,
                     veh_C, gravity, G, s, circle_gap, offsets, slot, elem_u,
                     rail_of_wheel, pow_h, x0, x_offset, x_start, h, V, dt, k_spring, nm,
-                    predict, centre, peak, minf, last_force, last_overlap):
-    """``paired``: a mirror-symmetric track, modes [0, n_sym) symmetric; the two wheels of an
+                    predict, centre, peak, minf, last_force, last_overlap,
+                    rec_ctl, rec_step, rec_out, rec_state):
+    """Output steps (``rec_ctl``, see ``record_row``) record the modal state
+    (``record_modal``).
+
+    ``paired``: a mirror-symmetric track, modes [0, n_sym) symmetric; the two wheels of an
     axle (0, 1 and 2, 3) stand at the same x, so one pass over the left rail's rows reads both
     rails (right = symmetric part - antisymmetric part) and loads both."""
     m = er.shape[0]
@@ -225,3 +229,6 @@ def run_steps_modal(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, n_sy
         _read(Pr, Pi, rows, cr, ci, paired, n_sym, vals, anti)
         vehicle_step(uv, vv, av, force, gravity, G, veh_inv, veh_M, veh_C, nm, fv, rv)
         record_forces(force, last_force, peak, minf)
+        r = record_row(step, rec_ctl, rec_step, rec_out, force, last_overlap, uv, vv, av)
+        if r >= 0 and rec_ctl[3] != 0:
+            record_modal(r, rec_state, er, ei, br, bi, prev_dof, prev_val, prev_n)

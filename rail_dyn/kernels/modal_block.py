@@ -31,7 +31,7 @@ Derivation (b_j = P^T F_j, zeta = lam eta_0 + mu b_0, step t = 1..L of the block
 import numpy as np
 from numba import njit
 
-from .common import first_element, record_forces, vehicle_step
+from .common import first_element, record_forces, record_modal, record_row, vehicle_step
 from .modal import _contacts, _residual, _wheel_rows
 
 
@@ -143,12 +143,16 @@ def run_steps_block(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, k_mi
                     zone_of, Rz, use_residual, prev_dof, prev_val, prev_n, uv, vv, av, veh_inv,
                     veh_M, veh_C, gravity, G, s, circle_gap, offsets, slot, elem_u,
                     rail_of_wheel, pow_h, x0, x_offset, x_start, h, V, dt, k_spring, nm,
-                    predict, centre, peak, minf, last_force, last_overlap):
+                    predict, centre, peak, minf, last_force, last_overlap,
+                    rec_ctl, rec_step, rec_out, rec_state):
     """``k_steps`` steps from ``step0``; same arguments and state as ``run_steps_modal`` plus
     the block tables (``ModalStepper._block_tables``): pow = lam^l (N + 1, m), E_p and W_p
     (N, 2 m_p), H_p (N, rows, rows) for the two parts [0, k_mid), [k_mid, m), and the Markov
     parameters of the last block's rows ``HbT`` (2, R, N R) with those rows ``last_brow``
-    (kept between calls: gathered again only when the wheels reach other elements)."""
+    (kept between calls: gathered again only when the wheels reach other elements). Outputs
+    are recorded at the output steps of ``rec_ctl`` (``record_row``); where the modal state
+    is recorded too (``rec_ctl[3]``) a block ends at each output step, since the state exists
+    only at block ends (``record_modal``)."""
     m = er.shape[0]
     N = W0.shape[0]
     n_el = elem_u.shape[1]
@@ -189,7 +193,7 @@ def run_steps_block(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, k_mi
         _wheel_rows(elem_u, rail_of_wheel, row_of, x0, V * (step0 + it + 1) * dt, x_offset,
                     s[0], x_start, h, n_el, paired, ef, dofs, rows)
         L = 1
-        while L < N and it + L < k_steps:
+        while L < N and it + L < k_steps and (rec_ctl[3] == 0 or step0 + it + L != rec_ctl[0]):
             travel_next = V * (step0 + it + L + 1) * dt
             same = True
             for w in range(4):
@@ -272,6 +276,8 @@ def run_steps_block(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, k_mi
                     _push12(HbT[p], f[p], rr, base, cnt, acc[p])
             vehicle_step(uv, vv, av, force, gravity, G, veh_inv, veh_M, veh_C, nm, fv, rv)
             record_forces(force, last_force, peak, minf)
+            if rec_ctl[3] == 0:  # outputs without the track state: any step of a block
+                record_row(step, rec_ctl, rec_step, rec_out, force, last_overlap, uv, vv, av)
         # the state at the block's end
         np.dot(F0[:L].T, W0[:L], G0)
         np.dot(F1[:L].T, W1[:L], G1)
@@ -280,3 +286,8 @@ def run_steps_block(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, k_mi
         _end_part(k_mid, m, L, er, ei, br, bi, zr, zi, pow_r, pow_i, Pr, Pi, brow, G1, f[1],
                   dr, di)
         it += L
+        if rec_ctl[3] != 0:
+            r = record_row(step0 + it, rec_ctl, rec_step, rec_out, force, last_overlap, uv,
+                           vv, av)
+            if r >= 0:
+                record_modal(r, rec_state, er, ei, br, bi, prev_dof, prev_val, prev_n)
