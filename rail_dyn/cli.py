@@ -232,6 +232,15 @@ def cmd_bench(args) -> int:
     if args.steps < 1:
         raise RailDynError(f"--steps: got {args.steps}; allowed: >= 1 (timed steps a case)")
     pinned = _one_core() if not args.all_cores else "all CPUs"
+    if args.end_to_end:
+        from .bench import markdown_end_to_end, run_end_to_end
+        print(f"end-to-end benchmark, {args.steps} steps a case, {pinned}, CPU time "
+              "(machine noise: the ratios are the figure)")
+        rows = run_end_to_end(steps=args.steps)
+        if args.markdown:
+            Path(args.markdown).write_text(markdown_end_to_end(rows, args.steps, pinned))
+            print(f"  wrote {args.markdown}")
+        return 0
     print(f"stepping benchmark, {args.steps} steps a case, {pinned} "
           "(machine noise: rerun to compare)")
     rows = run_bench(steps=args.steps)
@@ -313,6 +322,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--all-cores", action="store_true",
                    help="do not pin the benchmark to one CPU with single-threaded BLAS")
     s.add_argument("--markdown", metavar="FILE", help="also write the table as markdown")
+    s.add_argument("--end-to-end", action="store_true",
+                   help="the paths users run (run(), rail-dyn run to a bag, --transport dds, "
+                   "the rclpy node's publishers), each against stepping-only of its scenario")
     s.set_defaults(func=cmd_bench)
     s = sub.add_parser("scenarios", help="list the built-in scenarios")
     s.set_defaults(func=cmd_scenarios)

@@ -213,7 +213,7 @@ def modal_readout(basis, channels: Channels):
     if D.size == 0:
         return np.zeros((2 * m, C)), acc, np.zeros((2 * m, acc.size)), None
     Ou, Ov, Oa = (A.tocsc()[:, D] for A in (channels.Ou, channels.Ov, channels.Oa))
-    P = basis.rows(D) * basis.weight            # (D, m): w P
+    P = _weighted_rows(basis, D)                # (D, m): w P
     s = basis.s
     A = Ou @ P + Ov @ (P * s) + Oa @ (P * s * s)
     Bm = (Oa @ (P * s))[acc]
@@ -223,6 +223,18 @@ def modal_readout(basis, channels: Channels):
     if basis.R is not None:  # u only, as in ModalStepper.fill
         Wr = np.ascontiguousarray(np.asarray(channels.Ou.tocsr() @ basis.R).T)
     return W, acc, Wb, Wr
+
+
+def _weighted_rows(basis, D: np.ndarray) -> np.ndarray:
+    """w P[D], the rows of the residual zone (where the wheels run) computed once a basis."""
+    cache = basis.__dict__.setdefault("_zone_rows", {})
+    if "rows" not in cache:
+        cache["rows"] = basis.rows(basis.zone) * basis.weight
+    pos = np.searchsorted(basis.zone, D)
+    inside = (pos < basis.zone.size) & (basis.zone[np.minimum(pos, basis.zone.size - 1)] == D)
+    if inside.all():
+        return cache["rows"][pos]
+    return basis.rows(D) * basis.weight
 
 
 def channel_values(sim, channels: Channels, X: np.ndarray, rec_dofs: np.ndarray):
@@ -295,16 +307,23 @@ class Recorder:
         width = 4 * sim._md.basis.n_modes + MODAL_LOADS if sim.kernel == "modal" else 1
         self.rec = Recording(capacity, width)
         self._windows: dict = {}
+        self._units = None
         self._wheel: dict = {}
 
-    def window(self) -> Channels:
+    def window(self) -> list:
+        """The channels that stay with the window: the sleepers' (window-relative, built
+        once) and the sensors' (at ground positions: per window position j0)."""
         j0 = self.sim.j0
         ch = self._windows.get(j0)
         if ch is None:
             if len(self._windows) > 4:
                 self._windows.clear()
-            ch = self._windows[j0] = window_channels(self.sim, self.groups)
-        return ch
+            ch = self._windows[j0] = window_channels(
+                self.sim, tuple(g for g in self.groups if g == "sensors"))
+        if self._units is None:
+            self._units = window_channels(self.sim, tuple(g for g in self.groups
+                                                          if g == "sleepers"))
+        return [self._units, ch]
 
     def _wheel_channels(self, dofs: np.ndarray) -> Channels:
         key = dofs.tobytes()
@@ -332,7 +351,7 @@ class Recorder:
         rec.arm(next_step, self.every, self.with_state)
         if sim.kernel == "modal":
             return
-        parts = [self.window().dofs()]
+        parts = [ch.dofs() for ch in self.window()]
         if "rail" in self.groups:
             steps = np.arange(next_step, sim.step_index + m + 1, self.every)
             if steps.size:
@@ -366,13 +385,13 @@ class Recorder:
         res["vehicle_displacement"] = out[:, 8:18].copy()
         res["vehicle_velocity"] = out[:, 18:28].copy()
         res["vehicle_acceleration"] = out[:, 28:38].copy()
-        ch = self.window()
         if "sleepers" in self.groups and sim.scenario.output.sleepers:
             n_u = sim.system.n_units
             res["sleeper_index"] = np.broadcast_to(np.arange(sim.j0, sim.j0 + n_u),
                                                    (S, n_u)).copy()
-        res.update(ch.split(channel_values(sim, ch, X, rec.dofs)))
-        for name, shape in ch.missing:
-            res[name] = np.full((S,) + shape, np.nan)
+        for ch in self.window():
+            res.update(ch.split(channel_values(sim, ch, X, rec.dofs)))
+            for name, shape in ch.missing:
+                res[name] = np.full((S,) + shape, np.nan)
         rec.disarm()
         return res

@@ -518,7 +518,7 @@ class Simulation:
         total = n // every + 1
         blocks = [_as_block(self.sample())]
         got = 1
-        for block in self._pieces(n, every, max(1, min(4096, total // 100))):
+        for block in self._pieces(n, every, max(256, min(4096, total // 100))):
             blocks.append(block)
             got += block["t"].size
             if progress is not None and got < total:
