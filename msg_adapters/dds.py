@@ -148,6 +148,7 @@ class DdsSink:
         self._types: dict[str, type] = {}
         self.dropped = 0
         self._warned: set = set()
+        self._raw: dict[str, bool] = {}
 
     def open(self, topics) -> None:
         for t in topics:
@@ -162,11 +163,35 @@ class DdsSink:
         elif status.current_count_change < 0:
             self.on_event(f"subscriber left {name} ({status.current_count} now)")
 
+    def _raw_ok(self, topic: Topic, data: bytes) -> bool:
+        """Whether ``data`` can go to the writer as it is: this cyclonedds has the C-layer
+        write of a serialized sample that its DataWriter.write ends in, and would serialise the
+        decoded sample to the same bytes (checked on each topic's first message: the layouts
+        are fixed, so the rest follow)."""
+        ok = self._raw.get(topic.name)
+        if ok is None:
+            w = self.node.writers[topic.name]
+            try:
+                from cyclonedds._clayer import ddspy_write  # noqa: F401
+                again = self._types[topic.name].deserialize(data).serialize(
+                    use_version_2=w._use_version_2)
+                ok = _pad4(again) == _pad4(data) and hasattr(w, "_ref")
+            except Exception:  # noqa: BLE001 - another cyclonedds: decode and re-encode
+                ok = False
+            self._raw[topic.name] = ok
+        return ok
+
     def write(self, topic: Topic, data: bytes, stamp_ns: int) -> None:
-        # the payload on the wire is exactly ``data`` (tested): deserialise into the DDS type,
-        # cyclonedds serialises it back
+        # the payload on the wire is exactly ``data`` (tested): handed to the writer as it is
+        # where cyclonedds would serialise the decoded sample to the same bytes, else decoded
+        # into the DDS type and serialised back by cyclonedds
         try:
-            self.node.writers[topic.name].write(self._types[topic.name].deserialize(data))
+            w = self.node.writers[topic.name]
+            if self._raw_ok(topic, data):
+                if _ddspy_write(w._ref, _pad4(data)) < 0:
+                    raise RuntimeError("dds_write failed (a reliable reader not keeping up)")
+            else:
+                w.write(self._types[topic.name].deserialize(data))
         except Exception as exc:  # noqa: BLE001 - a reliable reader stalled past the blocking
             self.dropped += 1     # time: keep running, say so once per topic
             if topic.name not in self._warned:
@@ -180,3 +205,13 @@ class DdsSink:
                 w.wait_for_acks(duration(seconds=self.wait_s))
             except Exception:  # noqa: BLE001 - no reader, or it went away
                 pass
+
+
+def _pad4(data: bytes) -> bytes:
+    """A serialized sample padded to 4 bytes, as cyclonedds' DataWriter.write hands it on."""
+    return data + b"\0" * (-len(data) % 4)
+
+
+def _ddspy_write(ref, data: bytes) -> int:
+    from cyclonedds._clayer import ddspy_write
+    return ddspy_write(ref, data)

@@ -14,8 +14,11 @@ DIAGNOSTICS = "diagnostics"
 SLEEPERS = "wayside/sleepers"
 CRIBS = "wayside/cribs"
 IMPACTS = "wayside/impacts"
-#: deep enough for every sample of a long burst (the node publishes blocks without waiting)
-INPUT_DEPTH = 1000
+#: publishers' depth (reliable KEEP_LAST, ros2-notes: "deep enough"): one simulated second of
+#: 10 kHz samples, so a subscriber may fall that far behind the simulator, which publishes
+#: faster than a Python callback a message takes them, before it loses the oldest (1000 lost
+#: samples at the DDS listener of test_dds once publishing got 5x faster)
+INPUT_DEPTH = 10_000
 #: subscribers that must not lose a sample when they fall behind the publisher (a Python
 #: callback per message is slower than the simulator publishes; a KEEP_LAST 1000 reader then
 #: drops the oldest samples: measured, a run's first 444 samples of every topic). History

@@ -4,11 +4,13 @@ and write, per topic, the count and the payload bytes (hex) of every sample rece
 import json
 import sys
 import time
+from dataclasses import replace
 
 from cyclonedds.core import Listener
 
 from msg_adapters.dds import DdsNode
 from msg_adapters.dds_types import dds_type
+from msg_adapters.topics import SUBSCRIBER_DEPTH, Topic
 from rail_dyn import load_scenario
 from rail_dyn.sim_service import SimulatorService
 
@@ -26,6 +28,8 @@ def main(scenario: str, out: str, idle: float) -> int:
 
     for t in svc.topics.values():
         dds_type(t.type)
+        if t.qos.reliability == "reliable":  # a subscriber's own depth, as the nodes' are
+            t = Topic(t.name, t.type, replace(t.qos, depth=SUBSCRIBER_DEPTH))
         node.reader(t, Listener(on_data_available=lambda r, n=t.name: on_data(r, n)))
     print("ready", flush=True)
     t0 = time.monotonic()
