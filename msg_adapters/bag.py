@@ -4,7 +4,8 @@
 ``ros2msg`` schemas (nested definitions concatenated as rosbag2 does), channel metadata
 ``offered_qos_profiles`` and ``topic_type_hash``, log time = publish time = the message's
 simulated time, a summary at the end, and ``metadata.yaml`` version 9 (Jazzy). Chunks are
-small and flushed as they fill, so after a SIGKILL the file is readable up to its last chunk;
+small and flushed as they fill (``mcap_writer.py``; read back with the ``mcap`` package), so
+after a SIGKILL the file is readable up to its last chunk;
 :func:`recover` rewrites such a bag complete. A context manager: leaving it by an exception
 (Ctrl-C, SIGTERM turned into an exception by the caller) still closes the bag properly.
 """
@@ -17,8 +18,8 @@ from typing import Iterator, NamedTuple
 
 import yaml
 from mcap.reader import NonSeekingReader, make_reader
-from mcap.writer import CompressionType, Writer
 
+from .mcap_writer import McapWriter
 from .qos import qos_yaml
 from .topics import Topic
 from .typestore import msgdef, type_hash
@@ -52,9 +53,10 @@ class BagWriter:
         if self.dir.exists():
             raise BagError(f"{self.dir}: exists; choose a new bag directory (rosbag2 never "
                            f"overwrites one)")
+        if compression not in ("zstd", "none"):
+            raise BagError(f"compression: got {compression!r}; allowed: 'zstd', 'none'")
         self._chunk_size = chunk_size
-        self._compression = {"zstd": CompressionType.ZSTD, "none": CompressionType.NONE}[
-            compression]
+        self._compression = compression
         self._channels: dict[str, tuple[int, Topic]] = {}
         self._counts: dict[str, int] = {}
         self._first = None
@@ -67,8 +69,8 @@ class BagWriter:
     def open(self, topics: list[Topic]) -> "BagWriter":
         self.dir.mkdir(parents=True)
         self._file = open(mcap_path(self.dir), "wb")
-        self._writer = Writer(self._file, chunk_size=self._chunk_size,
-                              compression=self._compression)
+        self._writer = McapWriter(self._file, chunk_size=self._chunk_size,
+                                  compression=self._compression)
         self._writer.start(profile="ros2", library="rail_dyn")
         schemas: dict[str, int] = {}
         for t in topics:

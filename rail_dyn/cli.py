@@ -233,7 +233,7 @@ def cmd_bench(args) -> int:
         raise RailDynError(f"--steps: got {args.steps}; allowed: >= 1 (timed steps a case)")
     pinned = _one_core() if not args.all_cores else "all CPUs"
     if args.end_to_end:
-        from .bench import markdown_end_to_end, run_end_to_end
+        from .bench_end_to_end import markdown_end_to_end, run_end_to_end
         print(f"end-to-end benchmark, {args.steps} steps a case, {pinned}, CPU time "
               "(machine noise: the ratios are the figure)")
         rows = run_end_to_end(steps=args.steps)

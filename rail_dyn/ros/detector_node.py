@@ -164,7 +164,7 @@ class DetectorNode(Node):
 def _executor():
     """rclpy's events executor where it exists (Jazzy 7.1: experimental): several times less
     overhead a message than the default executor. A subscriber that falls more than the
-    publishers' depth (INPUT_DEPTH) behind loses samples at the publisher, so speed matters here."""
+    publishers' depth (INPUT_DEPTH) behind loses samples at the publisher: speed matters."""
     import os
     if os.environ.get("RAIL_DYN_EXECUTOR") != "single":
         try:
