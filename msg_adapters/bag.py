@@ -27,6 +27,8 @@ from .typestore import msgdef, type_hash
 __all__ = ["BagWriter", "BagMessage", "read_bag", "recover", "mcap_path", "BagError"]
 
 ROS_DISTRO = "jazzy"
+#: libyaml's emitter where PyYAML has it (10x faster; the same YAML for these plain values)
+_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 
 
 class BagError(Exception):
@@ -147,7 +149,8 @@ def write_metadata(bag_dir: Path, topics: list[tuple[Topic, int]], first, last) 
         "ros_distro": ROS_DISTRO,
     }
     tmp = Path(bag_dir) / "metadata.yaml.tmp"
-    tmp.write_text(yaml.safe_dump({"rosbag2_bagfile_information": info}, sort_keys=False))
+    tmp.write_text(yaml.dump({"rosbag2_bagfile_information": info}, Dumper=_DUMPER,
+                             sort_keys=False))
     tmp.replace(Path(bag_dir) / "metadata.yaml")  # atomic: never a half-written metadata
 
 

@@ -42,4 +42,5 @@ def reliable(depth: int) -> Qos:
 
 def qos_yaml(qos: Qos) -> str:
     """The MCAP channel metadata value ``offered_qos_profiles`` (a YAML list)."""
-    return yaml.safe_dump([qos.as_rosbag2()], sort_keys=False)
+    return yaml.dump([qos.as_rosbag2()], Dumper=getattr(yaml, "CSafeDumper", yaml.SafeDumper),
+                     sort_keys=False)

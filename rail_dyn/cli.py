@@ -232,11 +232,13 @@ def cmd_bench(args) -> int:
     if args.steps < 1:
         raise RailDynError(f"--steps: got {args.steps}; allowed: >= 1 (timed steps a case)")
     pinned = _one_core() if not args.all_cores else "all CPUs"
+    if args.rounds < 1:
+        raise RailDynError(f"--rounds: got {args.rounds}; allowed: >= 1")
     if args.end_to_end:
         from .bench_end_to_end import markdown_end_to_end, run_end_to_end
         print(f"end-to-end benchmark, {args.steps} steps a case, {pinned}, CPU time "
               "(machine noise: the ratios are the figure)")
-        rows = run_end_to_end(steps=args.steps)
+        rows = run_end_to_end(steps=args.steps, rounds=args.rounds)
         if args.markdown:
             Path(args.markdown).write_text(markdown_end_to_end(rows, args.steps, pinned))
             print(f"  wrote {args.markdown}")
@@ -322,6 +324,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--all-cores", action="store_true",
                    help="do not pin the benchmark to one CPU with single-threaded BLAS")
     s.add_argument("--markdown", metavar="FILE", help="also write the table as markdown")
+    s.add_argument("--rounds", type=int, default=3,
+                   help="--end-to-end: alternated rounds of each path and its stepping-only "
+                   "baseline, best kept (default 3)")
     s.add_argument("--end-to-end", action="store_true",
                    help="the paths users run (run(), rail-dyn run to a bag, --transport dds, "
                    "the rclpy node's publishers), each against stepping-only of its scenario")

@@ -74,8 +74,8 @@ def test_bad_compression_is_refused():
 
 def test_end_to_end_bench_runs_every_installed_path():
     p = subprocess.run([sys.executable, "-m", "rail_dyn.cli", "bench", "--end-to-end",
-                        "--steps", "400", "--all-cores"], capture_output=True, text=True,
-                       cwd=ROOT, timeout=600)
+                        "--steps", "400", "--rounds", "1", "--all-cores"],
+                       capture_output=True, text=True, cwd=ROOT, timeout=600)
     assert p.returncode == 0, p.stderr
     rows = [ln for ln in p.stdout.splitlines() if "against stepping-only" in ln]
     assert any(ln.lstrip().startswith("rail-dyn run -> bag") for ln in rows), p.stdout
