@@ -35,7 +35,7 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles:
       - history: keep_last
-        depth: 1000
+        depth: 10000
         reliability: reliable
         durability: volatile
         deadline:
@@ -57,7 +57,7 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles:
       - history: keep_last
-        depth: 1000
+        depth: 10000
         reliability: reliable
         durability: volatile
         deadline:
@@ -79,7 +79,7 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles:
       - history: keep_last
-        depth: 1000
+        depth: 10000
         reliability: reliable
         durability: volatile
         deadline:
@@ -101,7 +101,7 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles:
       - history: keep_last
-        depth: 1000
+        depth: 10000
         reliability: reliable
         durability: volatile
         deadline:
@@ -123,7 +123,7 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles:
       - history: keep_last
-        depth: 1000
+        depth: 10000
         reliability: reliable
         durability: volatile
         deadline:
@@ -145,7 +145,7 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles:
       - history: keep_last
-        depth: 1000
+        depth: 10000
         reliability: reliable
         durability: volatile
         deadline:
@@ -167,7 +167,7 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles:
       - history: keep_last
-        depth: 1000
+        depth: 10000
         reliability: reliable
         durability: volatile
         deadline:
@@ -189,7 +189,7 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles:
       - history: keep_last
-        depth: 1000
+        depth: 10000
         reliability: reliable
         durability: volatile
         deadline:
@@ -211,7 +211,7 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles:
       - history: keep_last
-        depth: 1000
+        depth: 10000
         reliability: reliable
         durability: volatile
         deadline:
@@ -233,7 +233,7 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles:
       - history: keep_last
-        depth: 1000
+        depth: 10000
         reliability: reliable
         durability: volatile
         deadline:
@@ -255,7 +255,7 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles:
       - history: keep_last
-        depth: 1000
+        depth: 10000
         reliability: reliable
         durability: volatile
         deadline:
@@ -277,7 +277,7 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles:
       - history: keep_last
-        depth: 1000
+        depth: 10000
         reliability: reliable
         durability: volatile
         deadline:
@@ -299,7 +299,7 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles:
       - history: keep_last
-        depth: 1000
+        depth: 10000
         reliability: reliable
         durability: volatile
         deadline:
@@ -321,7 +321,7 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles:
       - history: keep_last
-        depth: 1000
+        depth: 10000
         reliability: reliable
         durability: volatile
         deadline:
@@ -343,7 +343,7 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles:
       - history: keep_last
-        depth: 1000
+        depth: 10000
         reliability: reliable
         durability: volatile
         deadline:
@@ -365,7 +365,7 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles:
       - history: keep_last
-        depth: 1000
+        depth: 10000
         reliability: reliable
         durability: volatile
         deadline:
@@ -387,7 +387,7 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles:
       - history: keep_last
-        depth: 1000
+        depth: 10000
         reliability: reliable
         durability: volatile
         deadline:
@@ -409,7 +409,7 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles:
       - history: keep_last
-        depth: 1000
+        depth: 10000
         reliability: reliable
         durability: volatile
         deadline:
@@ -431,7 +431,7 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles:
       - history: keep_last
-        depth: 1000
+        depth: 10000
         reliability: reliable
         durability: volatile
         deadline:
@@ -453,7 +453,7 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles:
       - history: keep_last
-        depth: 1000
+        depth: 10000
         reliability: reliable
         durability: volatile
         deadline:
@@ -504,5 +504,5 @@ rosbag2_bagfile_information:
     message_count: 51391
   custom_data:
     writer: rail_dyn
-    written_at: '2026-12-12T19:42:30'
+    written_at: '2026-12-15T21:37:48'
   ros_distro: jazzy
