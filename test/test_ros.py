@@ -8,7 +8,7 @@ import yaml
 
 import rail_dyn
 from rail_dyn.impact_detector import DetectorParams
-from rail_dyn.ros.param_table import overrides_from, scenario_params
+from rail_dyn.ros.param_table import NODE_PARAMS, overrides_from, scenario_params
 from rail_dyn.schema import build
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -41,7 +41,7 @@ def test_simulator_params_file_is_a_valid_scenario():
     params = dict(_flatten(data["/**"]["rail_dyn_simulator"]["ros__parameters"]))
     base = rail_dyn.load_scenario(params["scenario"])
     known = {p.name for p in scenario_params(base)}
-    known |= {"scenario", "output_rate_hz", "pace", "record_bag"}
+    known |= {p.name for p in NODE_PARAMS}
     assert set(params) <= known
     sc = rail_dyn.load_scenario(params["scenario"], overrides_from(params, base))
     assert sc.speed_kmh == params["speed_kmh"]

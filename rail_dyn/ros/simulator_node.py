@@ -6,6 +6,7 @@ for itself) and stamps from the integer step counter.
 """
 
 import sys
+import time
 
 import rclpy
 from rclpy.duration import Duration
@@ -57,18 +58,46 @@ class SimulatorNode(Node):
                                          "restart the node with new values"))
         self.bag_dir = node_values["record_bag"]
         self.pace = node_values["pace"]
+        self.match_wait_s = node_values["match_wait_s"]
         if self.bag_dir:
             self.bag = BagWriter(self.bag_dir)  # refuses an existing directory, before set-up
         else:
             self.bag = None
-        # publishers first: subscribers discover them during the set-up (seconds), so a
-        # detector started first receives the run from its first sample
+        # publishers first: subscribers discover them during the set-up, and the run waits
+        # for those in the graph to match (await_subscribers), so a detector started first
+        # receives the run from its first sample
         self.sink = RclpySink(self, service_topics(self.scenario, self.get_namespace()).values())
         self.service = SimulatorService(self.scenario, namespace=self.get_namespace(),
                                         output_rate_hz=node_values["output_rate_hz"])
         self.get_logger().info(f"{self.scenario.name}: V = {self.scenario.speed_kmh:g} km/h, "
                                f"dt = {self.service.sim.dt:.4g} s, {len(self.service.topics)} "
                                f"topics, outputs every {self.service.every} steps")
+
+    def await_subscribers(self, settle_s: float = 0.3) -> None:
+        """Wait (up to ``match_wait_s``) until every subscriber the graph shows on a reliable
+        output topic has matched its publisher and the graph has been still for ``settle_s``:
+        the modal set-up is 0.2 s with a cached basis, less than DDS discovery takes, and a
+        volatile topic's samples published before matching are lost to that subscriber."""
+        t0 = last_change = time.monotonic()
+        seen = None
+        pending: list = []
+        while time.monotonic() - t0 < self.match_wait_s:
+            counts, pending = [], []
+            for name, pub in self.sink.pubs.items():
+                if name == "/clock":  # best effort: nothing to wait for
+                    continue
+                graph = self.count_subscribers(name)
+                counts.append(graph)
+                if pub.get_subscription_count() < graph:
+                    pending.append(name)
+            if counts != seen:
+                seen, last_change = counts, time.monotonic()
+            if not pending and time.monotonic() - last_change >= settle_s:
+                return
+            time.sleep(0.02)
+        if pending:
+            self.get_logger().warning(f"starting with subscribers not yet matched on "
+                                      f"{', '.join(pending)} (after {self.match_wait_s:g} s)")
 
 
 def main(args=None):
@@ -84,6 +113,7 @@ def main(args=None):
             print(f"rail_dyn_simulator: {exc}", file=sys.stderr)
             return 2
         sinks = [node.sink] + ([node.bag] if node.bag is not None else [])
+        node.await_subscribers()
 
         def should_stop():
             rclpy.spin_once(node, timeout_sec=0.0)  # parameter services, graph events
