@@ -122,15 +122,18 @@ def _finish(p, timeout=120):
 
 @pytest.mark.slow
 def test_wayside_in_another_namespace_every_sample_and_live_equals_offline(tmp_path):
-    """`rail-dyn wayside` (detector first, then the simulator, both `-r __ns:=/other`): a real
-    rclpy subscriber gets every sample of every reliable topic in order, byte for byte the
-    bag's; the detector's passages on /other/wayside/impacts equal the offline report; the
+    """`rail-dyn wayside` (detector first, then the simulator, both `-r __ns:=/other`, paced):
+    a real rclpy subscriber gets every sample of every reliable topic in order, byte for byte
+    the bag's; the detector's passages on /other/wayside/impacts equal the offline report; the
     offered type hashes are Jazzy's."""
     out = tmp_path / "listened.json"
     lp, ll = listener("/other", out, idle="8")
     bag = tmp_path / "bag"
+    # paced (the run lasts ~5 s, ~10k messages/s): this Python helper keeps up, so it must
+    # get everything; unpaced, the simulator publishes faster than a Python callback a
+    # message takes them and a helper under CI load lost up to 2/3 of a topic
     w = _popen(PY + ["rail_dyn.cli", "wayside", "wayside_wheel_flat", "--namespace", "other",
-                     "--out", str(bag)])
+                     "--out", str(bag), "--pace", "0.05"])
     wl = Lines(w)
     _finish(w, 300)
     assert w.returncode == 0, wl.text()
@@ -145,11 +148,8 @@ def test_wayside_in_another_namespace_every_sample_and_live_equals_offline(tmp_p
     for topic, payloads in want.items():
         if topic == "/clock":  # best effort, depth 1: may drop by design
             continue
-        # in order and byte-equal; complete unless this helper fell more than the publishers'
-        # depth (1000) behind, which a loaded CI machine does (known limit, see README)
-        it = iter(payloads)
-        assert all(x in it for x in got["topics"][topic]), f"{topic}: out of order or changed"
-        assert len(got["topics"][topic]) >= len(payloads) // 2, topic
+        assert got["topics"][topic] == payloads, \
+            f"{topic}: {len(got['topics'][topic])} of {len(payloads)}, or changed"
     assert live_values(got["impacts"]) == offline_values(bag)
     assert [v["side"] for v in live_values(got["impacts"]) if v] and \
         sum(s["level"] == 1 for s in got["impacts"] if "wheel" in s["name"]) == 1

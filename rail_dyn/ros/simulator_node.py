@@ -115,8 +115,13 @@ def main(args=None):
         sinks = [node.sink] + ([node.bag] if node.bag is not None else [])
         node.await_subscribers()
 
-        def should_stop():
-            rclpy.spin_once(node, timeout_sec=0.0)  # parameter services, graph events
+        spun = [0.0]
+
+        def should_stop():  # polled after every sample
+            now = time.monotonic()
+            if now - spun[0] > 0.02:  # parameter services, graph events: 50 times a second
+                spun[0] = now         # (a spin a sample cost more than the stepping)
+                rclpy.spin_once(node, timeout_sec=0.0)
             return stop() or not rclpy.ok()
         summ = node.service.run(sinks, pace=node.pace, should_stop=should_stop)
         node.get_logger().info(f"{'stopped' if summ.stopped_early else 'done'}: {summ.steps} "
