@@ -8,7 +8,7 @@
       output_rate_hz: 10000.0
       pace: 0.0
       record_bag: ""
-      match_wait_s: 3.0
+      match_wait_s: 5.0
       speed_kmh: 100.0
       track:
         ballast:

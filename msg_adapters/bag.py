@@ -159,14 +159,21 @@ def read_bag(bag_dir: str | Path, topics=None, complete: bool = True) -> Iterato
     crash) record by record up to its last complete chunk."""
     path = mcap_path(Path(bag_dir))
     with open(path, "rb") as f:
-        if complete:
-            reader = make_reader(f)
+        if complete:  # every chunk's CRC checked as it is read: damage is never data
+            reader = make_reader(f, validate_crcs=True)
             it = reader.iter_messages(topics=topics, log_time_order=True)
         else:
             it = _iter_partial(f, topics)
-        for schema, channel, message in it:
-            yield BagMessage(channel.topic, schema.name if schema else "", message.log_time,
-                             bytes(message.data))
+        try:
+            for schema, channel, message in it:
+                yield BagMessage(channel.topic, schema.name if schema else "",
+                                 message.log_time, bytes(message.data))
+        except BagError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - mcap's errors for a damaged file
+            raise BagError(f"{path}: unreadable or damaged ({type(exc).__name__}: {exc}); "
+                           f"`rail-dyn recover {Path(bag_dir)}` keeps its intact chunks") \
+                from exc
 
 
 def _iter_partial(f, topics):

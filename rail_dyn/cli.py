@@ -14,7 +14,7 @@ import numpy as np
 import yaml
 
 from . import Simulation, builtin_scenarios, load_scenario
-from .errors import RailDynError
+from .errors import RailDynError, SimulationDiverged
 from .params import WHEEL_NAMES
 
 __all__ = ["main"]
@@ -85,11 +85,11 @@ def cmd_run(args) -> int:
 
     from .sim_service import SimulatorService, StopOnSignal
     sc = load_scenario(args.scenario, parse_sets(args.set))
-    svc = SimulatorService(sc, namespace=args.namespace, output_rate_hz=args.rate)
     if args.out is None and args.transport != "dds":
         raise RailDynError("--out BAG_DIR is required (or --transport dds to publish live)")
+    bag = BagWriter(args.out) if args.out else None  # refuses an existing one before set-up
+    svc = SimulatorService(sc, namespace=args.namespace, output_rate_hz=args.rate)
     sinks = []
-    bag = BagWriter(args.out) if args.out else None
     if bag is not None:
         sinks.append(bag)
     if args.transport == "dds":
@@ -342,7 +342,16 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
+    except SimulationDiverged as exc:  # a run that started and blew up: not bad input
+        print(f"rail-dyn: error: {exc}", file=sys.stderr)
+        return 3
     except RailDynError as exc:
+        print(f"rail-dyn: error: {exc}", file=sys.stderr)
+        return 2
+    except Exception as exc:  # a bag that cannot be written or read: one line, no traceback
+        from msg_adapters.bag import BagError
+        if not isinstance(exc, BagError):
+            raise
         print(f"rail-dyn: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -1,6 +1,6 @@
 """Errors raised by rail_dyn. Imports nothing from the rest of the package."""
 
-__all__ = ["RailDynError", "ScenarioError"]
+__all__ = ["RailDynError", "ScenarioError", "SimulationDiverged"]
 
 
 class RailDynError(Exception):
@@ -13,3 +13,8 @@ class ScenarioError(RailDynError, ValueError):
     The message names the dotted field, the value given and what is allowed,
     and is raised before any stepping starts.
     """
+
+
+class SimulationDiverged(RailDynError):
+    """The stepping produced a non-finite state or a contact force beyond any the model
+    represents; the message names the step, the time, what diverged and the likely cause."""

@@ -22,7 +22,7 @@ from msg_adapters import messages as mk
 from msg_adapters.topics import CRIBS, DIAGNOSTICS, SLEEPERS, WHEELS, Topic, simulator_topics
 from msg_adapters.typestore import serialize
 
-from .errors import ScenarioError
+from .errors import ScenarioError, SimulationDiverged
 from .scenario import Scenario
 from .simulation import Simulation
 
@@ -157,15 +157,15 @@ class SimulatorService:
         return [(topic, data[0]) for topic, data, have in self.block_messages(block)
                 if have is None or have[0]]
 
-    def diagnostics_message(self, stamp_ns: Optional[int] = None,
-                            final: bool = False) -> tuple[Topic, bytes]:
+    def diagnostics_message(self, stamp_ns: Optional[int] = None, final: bool = False,
+                            error: Optional[str] = None) -> tuple[Topic, bytes]:
         """The simulator's status at the sample of ``stamp_ns`` (default: the current step)."""
         wall = max(1e-9, time.monotonic() - self._t0)
         stamp_ns = self.stamp_ns() if stamp_ns is None else stamp_ns
         steps = stamp_ns // self.dt_ns
         t = steps * self.sim.dt
-        status = {"level": "OK", "name": "rail_dyn: simulator",
-                  "message": "finished" if final else "stepping",
+        status = {"level": "ERROR" if error else "OK", "name": "rail_dyn: simulator",
+                  "message": error or ("finished" if final else "stepping"),
                   "hardware_id": self.scenario.name,
                   "values": {"sim_time_s": f"{t:.9f}", "dt_s": f"{self.sim.dt:.3e}",
                              "steps": steps,
@@ -247,6 +247,12 @@ class SimulatorService:
                 for s in sinks:
                     s.write(topic, data, self.stamp_ns())
                 count += 1
+        except SimulationDiverged as exc:  # the last good sample published: say why it ends
+            topic, data = self.diagnostics_message(int(last) * self.dt_ns, final=True,
+                                                   error=str(exc))
+            for s in sinks:
+                s.write(topic, data, int(last) * self.dt_ns)
+            raise
         finally:
             for s in sinks:
                 s.close()

@@ -24,7 +24,13 @@ from .statics import StaticState, solve_static
 from .system import CoupledSystem
 from .track import UNIT_DOFS
 
-__all__ = ["Simulation", "AUTO_MODAL_MAX_DOF"]
+__all__ = ["Simulation", "AUTO_MODAL_MAX_DOF", "DIVERGED_FORCE_RATIO"]
+
+#: a contact force beyond this many static wheel loads is taken as a numerical blow-up: the
+#: paper's flats reach 2-4 (Figs. 10-11), the largest wheel-flat impacts measured in service
+#: about 5-6 (wayside-detector-notes: alarm levels 2-3x); 20 leaves room for any defect the
+#: model represents and still stops a run hours before it reaches inf
+DIVERGED_FORCE_RATIO = 20.0
 
 #: 'auto' uses the modal kernel for endless windows up to this size (40 sleepers): its dense
 #: O(n^3) set-up (1.3 s at 20 sleepers, ~10 s at 40 here) is then repaid within a few metres
@@ -334,6 +340,7 @@ class Simulation:
                 run_chunk(m, off, slot, self._idle)
             self.step_index += m
             n -= m
+            self._check_finite()
             if recorder is not None:
                 blocks.append(recorder.flush())
         # a contact state for sample(): the force and overlap of the last step as the kernel
@@ -351,6 +358,24 @@ class Simulation:
             u_dofs=np.zeros((4, 2, 4), dtype=np.int64), moments=np.zeros((4, 2, 4)),
             pow_h=self._k["pow_h"], elem_dofs=sysm.elem_dofs)
         return blocks
+
+    def _check_finite(self) -> None:
+        """Stop a run that has blown up (after each kernel call: cheap, 30 numbers), before
+        its outputs reach a caller, a bag or a topic."""
+        bound = DIVERGED_FORCE_RATIO * self.system.static_load
+        peak = float(np.max(self.peak_force))
+        if np.isfinite(self.uv).all() and np.isfinite(self.vv).all() and peak <= bound:
+            return
+        from .errors import SimulationDiverged
+        what = (f"contact force {peak / 1e3:.4g} kN, over {DIVERGED_FORCE_RATIO:g} static "
+                f"wheel loads ({bound / 1e3:.4g} kN)" if np.isfinite(peak)
+                else "a non-finite vehicle state")
+        sc = self.scenario
+        raise SimulationDiverged(
+            f"the run diverged by step {self.step_index} (t = {self.t:.6f} s, travel "
+            f"{self.travel:.4f} m): {what}. Likely cause: dt_s = {sc.dt:.3g} s too large for "
+            f"the speed ({sc.speed_kmh:g} km/h: {sc.speed * sc.dt * 1e3:.3g} mm a step) or a "
+            f"defect beyond what the contact window follows; try a smaller dt_s or defect")
 
     # ------------------------------------------------------------ reference
     def _step_reference(self, n: int) -> None:
@@ -377,6 +402,7 @@ class Simulation:
             self.step_index += 1
             np.maximum(self.peak_force, cs.force, out=self.peak_force)
             np.minimum(self.min_force, cs.force, out=self.min_force)
+        self._check_finite()
 
     # ---------------------------------------------------------------- outputs
     def _rail_interp(self, x_list, rails):

@@ -162,23 +162,25 @@ def test_wayside_in_another_namespace_every_sample_and_live_equals_offline(tmp_p
 
 @pytest.mark.slow
 def test_simulator_first_then_detectors_joining_before_and_during_the_passage(tmp_path):
-    """Simulator first (paced: 0.01 of real time). A detector started at once gets the whole
-    run; one started ~1 s into the run joined late but before the first wheel reached the
-    zone: the same report, and it says it joined late; one started inside the passage says
-    so and reports no partial wheel."""
+    """Simulator first (paced: 0.005 of real time, the first wheel reaches the zone ~4 s
+    into the run). A detector started at once gets the whole run (the simulator waits for
+    the subscribers in the graph to match before its first sample); one started once it
+    publishes joined late but before the first wheel reached the zone: the same report, and
+    it says it joined late; one started inside the passage says so and reports no partial
+    wheel."""
     bag = tmp_path / "bag"
     sim = simulator("/rail_dyn", "scenario:=wayside_wheel_flat", f"record_bag:={bag}",
-                    "pace:=0.01")
+                    "pace:=0.005")
     sl = Lines(sim)
     first = detector("/rail_dyn", "-r", "__node:=det_first", "-r",
                      "wayside/impacts:=wayside/impacts_first")
     fl = Lines(first)
-    sl.wait_for("outputs every")
+    sl.wait_for("publishing (")
     time.sleep(0.3)
     early = detector("/rail_dyn", "-r", "__node:=det_early", "-r",
                      "wayside/impacts:=wayside/impacts_early")
     el = Lines(early)
-    time.sleep(4.5)
+    time.sleep(9.0)  # the first wheel is in the zone from ~4 s: inside the passage
     mid = detector("/rail_dyn", "-r", "__node:=det_mid", "-r",
                    "wayside/impacts:=wayside/impacts_mid")
     ml = Lines(mid)
@@ -195,7 +197,7 @@ def test_simulator_first_then_detectors_joining_before_and_during_the_passage(tm
     assert "joined late" not in fl.text()
     assert reported(fl) == want and len(want) == 4
     assert "joined late: first crib sample at sim time" in el.text(), el.text()
-    assert reported(el) == want
+    assert reported(el) == want, el.text()
     assert "joined late" in ml.text() and "skipped" in ml.text(), ml.text()
     assert reported(ml) == [] and "run finished: 0 wheel passages" in ml.text()
     for lines in (fl, el, ml):

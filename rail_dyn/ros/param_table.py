@@ -40,9 +40,10 @@ NODE_PARAMS = (
     ParamSpec("pace", 0.0, "double", "real-time pacing factor; 0 = as fast as possible",
               lower=0.0, upper=100.0),
     ParamSpec("record_bag", "", "string", "bag directory to record to; empty: no bag"),
-    ParamSpec("match_wait_s", 3.0, "double", "before the first sample, wait up to this long "
-              "for the subscribers already in the graph to match the publishers, so that they "
-              "get the run from its first sample (volatile topics); 0: start at once",
+    ParamSpec("match_wait_s", 5.0, "double", "before the first sample, wait up to this long "
+              "for the subscribers already in the graph to match the publishers (and the graph "
+              "to be still for 1 s), so that they get the run from its first sample (volatile "
+              "topics); 0: start at once",
               lower=0.0, upper=60.0),
 )
 

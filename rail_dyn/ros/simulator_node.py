@@ -73,9 +73,10 @@ class SimulatorNode(Node):
                                f"dt = {self.service.sim.dt:.4g} s, {len(self.service.topics)} "
                                f"topics, outputs every {self.service.every} steps")
 
-    def await_subscribers(self, settle_s: float = 0.3) -> None:
+    def await_subscribers(self, settle_s: float = 1.0) -> None:
         """Wait (up to ``match_wait_s``) until every subscriber the graph shows on a reliable
-        output topic has matched its publisher and the graph has been still for ``settle_s``:
+        output topic has matched its publisher and the graph has been still for ``settle_s``
+        (a new participant learns the others within about that, also on a loaded machine):
         the modal set-up is 0.2 s with a cached basis, less than DDS discovery takes, and a
         volatile topic's samples published before matching are lost to that subscriber."""
         t0 = last_change = time.monotonic()
@@ -93,11 +94,13 @@ class SimulatorNode(Node):
             if counts != seen:
                 seen, last_change = counts, time.monotonic()
             if not pending and time.monotonic() - last_change >= settle_s:
-                return
+                break
             time.sleep(0.02)
         if pending:
             self.get_logger().warning(f"starting with subscribers not yet matched on "
                                       f"{', '.join(pending)} (after {self.match_wait_s:g} s)")
+        n = max((p.get_subscription_count() for p in self.sink.pubs.values()), default=0)
+        self.get_logger().info(f"publishing ({n} subscribers matched)")
 
 
 def main(args=None):
@@ -123,7 +126,11 @@ def main(args=None):
                 spun[0] = now         # (a spin a sample cost more than the stepping)
                 rclpy.spin_once(node, timeout_sec=0.0)
             return stop() or not rclpy.ok()
-        summ = node.service.run(sinks, pace=node.pace, should_stop=should_stop)
+        try:
+            summ = node.service.run(sinks, pace=node.pace, should_stop=should_stop)
+        except RailDynError as exc:  # diverged: the bag is closed, /diagnostics says why
+            node.get_logger().error(str(exc))
+            return 3
         node.get_logger().info(f"{'stopped' if summ.stopped_early else 'done'}: {summ.steps} "
                                f"steps, {summ.sim_time_s:.4f} s simulated, {summ.messages} "
                                f"messages, {summ.steps_per_second:,.0f} steps/s")

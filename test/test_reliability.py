@@ -1,0 +1,83 @@
+"""Faults a user meets (issue 13), each end to end: so far a run that blows up numerically."""
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from msg_adapters.bag import read_bag
+from msg_adapters.typestore import deserialize
+from rail_dyn import Simulation, load_scenario
+from rail_dyn.errors import SimulationDiverged
+from rail_dyn.simulation import DIVERGED_FORCE_RATIO
+
+ROOT = Path(__file__).resolve().parents[1]
+#: a 0.4 m flat (validation accepts it) hit early: the sub-spring contact cannot follow it and
+#: the forces grow without bound (2e299 kN in the issue's run)
+BLOW_UP = {"defects.0.length_m": 0.4, "defects.0.first_contact_m": 0.05, "distance_m": 0.5}
+
+
+def test_simulation_stops_with_the_step_time_and_likely_cause():
+    sim = Simulation(load_scenario("paper_wheel_flat", BLOW_UP))
+    with pytest.raises(SimulationDiverged) as info:
+        sim.run()
+    msg = str(info.value)
+    assert "diverged by step" in msg and "t = " in msg and "dt_s" in msg
+    assert not math.isinf(float(max(sim.peak_force))) or "non-finite" in msg
+
+
+def test_rail_dyn_run_exits_3_with_one_line_and_a_complete_bag_of_good_samples(tmp_path):
+    out = tmp_path / "bag"
+    sets = [a for k, v in BLOW_UP.items() for a in ("--set", f"{k}={v}")]
+    p = subprocess.run([sys.executable, "-m", "rail_dyn.cli", "run", "paper_wheel_flat", *sets,
+                        "--out", str(out)], capture_output=True, text=True, cwd=ROOT,
+                       timeout=600)
+    assert p.returncode == 3, p.stderr
+    errors = [ln for ln in p.stderr.splitlines() if ln.startswith("rail-dyn: error:")]
+    assert len(errors) == 1 and "diverged" in errors[0] and "Traceback" not in p.stderr
+    msgs = list(read_bag(out))  # complete: summary, indexes
+    static = load_scenario("paper_wheel_flat").vehicle.static_wheel_load()
+    forces = [deserialize(m.type, m.data).wrench.force.z for m in msgs
+              if m.type.endswith("WrenchStamped")]
+    assert forces and all(math.isfinite(f) and f <= DIVERGED_FORCE_RATIO * static
+                          for f in forces)
+    diags = [deserialize(m.type, m.data) for m in msgs if m.topic == "/diagnostics"]
+    last = diags[-1].status[0]
+    level = last.level if isinstance(last.level, int) else last.level[0]
+    assert level == 2 and "diverged" in last.message  # ERROR
+    assert msgs[-1].log_time_ns == max(m.log_time_ns for m in msgs)
+
+
+def _cli(*args, timeout=600):
+    return subprocess.run([sys.executable, "-m", "rail_dyn.cli", *args], capture_output=True,
+                          text=True, cwd=ROOT, timeout=timeout)
+
+
+def test_existing_output_bag_is_refused_in_one_line(tmp_path):
+    out = tmp_path / "bag"
+    out.mkdir()
+    p = _cli("run", "wayside_wheel_flat", "--out", str(out))
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    assert p.stderr.strip().startswith("rail-dyn: error:") and "exists" in p.stderr
+    assert "outputs every" not in p.stdout  # refused before the set-up
+
+
+def test_a_damaged_chunk_is_an_error_never_data(tmp_path):
+    from mcap.reader import make_reader
+
+    from msg_adapters.bag import BagError, mcap_path
+    bag = tmp_path / "bag"
+    assert _cli("run", "wayside_wheel_flat", "--set", "distance_m=0.6", "--out",
+                str(bag)).returncode == 0
+    path = mcap_path(bag)
+    with open(path, "rb") as f:
+        chunk = make_reader(f).get_summary().chunk_indexes[2]
+    raw = bytearray(path.read_bytes())
+    raw[chunk.chunk_start_offset + chunk.chunk_length // 2] ^= 0x10  # one bit, mid-chunk
+    path.write_bytes(bytes(raw))
+    with pytest.raises(BagError, match="damaged"):
+        list(read_bag(bag))
+    p = _cli("detect", str(bag))
+    assert p.returncode == 2 and "Traceback" not in p.stderr and "damaged" in p.stderr
