@@ -11,10 +11,10 @@ import time
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from . import Simulation, builtin_scenarios, load_scenario
 from .errors import RailDynError, SimulationDiverged
+from .yaml_input import load_yaml_value
 from .params import WHEEL_NAMES
 
 __all__ = ["main"]
@@ -27,7 +27,7 @@ def parse_sets(items: list[str]) -> dict:
         if "=" not in item:
             raise RailDynError(f"--set {item!r}: expected key=value, e.g. speed_kmh=160.0")
         key, value = item.split("=", 1)
-        out[key.strip()] = yaml.safe_load(value)
+        out[key.strip()] = load_yaml_value(value, f"--set {key.strip()}")
     return out
 
 

@@ -14,12 +14,11 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Mapping, Optional
 
-import yaml
-
 from .defects import RAIL_NAMES, WHEEL_DEFECTS, parse_defect
 from .errors import ScenarioError
 from .params import ContactParams, IntegratorParams, TrackParams, VehicleParams
 from .schema import build, param
+from .yaml_input import load_yaml_file
 
 __all__ = ["Scenario", "OutputParams", "Sensor", "load_scenario", "builtin_scenarios",
            "default_dt", "SCENARIO_DIR"]
@@ -220,10 +219,10 @@ def load_scenario(name_or_path: str | Path, overrides: Optional[Mapping[str, Any
     if not path.exists():
         raise ScenarioError(f"scenario {str(name_or_path)!r}: no such file or built-in scenario; "
                             f"built-in: {', '.join(builtin_scenarios())}")
-    try:
-        data = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f"scenario {str(path)!r}: not valid YAML: {exc}") from exc
+    data = load_yaml_file(path)
+    if data is None:
+        raise ScenarioError(f"scenario {str(path)!r}: empty; allowed: a mapping of scenario "
+                            f"fields (an empty one would silently run the defaults)")
     if not isinstance(data, dict):
         raise ScenarioError(f"scenario {str(path)!r}: expected a mapping at the top level")
     data = copy.deepcopy(data)
@@ -240,7 +239,7 @@ def load_scenario(name_or_path: str | Path, overrides: Optional[Mapping[str, Any
         if not base_path.exists():
             raise ScenarioError(f"extends: got {base_name!r}; allowed: a built-in scenario "
                                 f"({', '.join(builtin_scenarios())}) or a YAML path")
-        base = yaml.safe_load(base_path.read_text()) or {}
+        base = load_yaml_file(base_path) or {}
         data = _merge(base, data)
     for key, value in (overrides or {}).items():
         try:

@@ -81,3 +81,40 @@ def test_a_damaged_chunk_is_an_error_never_data(tmp_path):
         list(read_bag(bag))
     p = _cli("detect", str(bag))
     assert p.returncode == 2 and "Traceback" not in p.stderr and "damaged" in p.stderr
+
+
+BOMB = """description: &a ["x", "x", "x", "x", "x", "x", "x", "x", "x"]
+b: &b [*a, *a, *a, *a, *a, *a, *a, *a, *a]
+c: &c [*b, *b, *b, *b, *b, *b, *b, *b, *b]
+d: &d [*c, *c, *c, *c, *c, *c, *c, *c, *c]
+e: &e [*d, *d, *d, *d, *d, *d, *d, *d, *d]
+f: [*e, *e, *e, *e, *e, *e, *e, *e, *e]
+"""
+
+
+@pytest.mark.parametrize("content,match", [
+    (BOMB, "alias"),
+    ("description: " + "x" * 20_000 + "\n", "at most 10000"),
+    ("", "empty"),
+    ("speed_kmh: [1\n", "not valid YAML"),
+    (b"\x89PNG\r\n\x1a\n\x00\x00", "UTF-8"),
+])
+def test_scenario_files_within_limits_or_one_clear_error(tmp_path, content, match):
+    from rail_dyn.errors import ScenarioError
+    path = tmp_path / "s.yaml"
+    if isinstance(content, bytes):
+        path.write_bytes(content)
+    else:
+        path.write_text(content)
+    with pytest.raises(ScenarioError, match=match) as info:
+        load_scenario(str(path))
+    assert len(str(info.value)) < 600  # never the whole value
+
+
+def test_a_directory_or_a_bad_set_value_is_one_line(tmp_path):
+    from rail_dyn.errors import ScenarioError
+    with pytest.raises(ScenarioError, match="directory"):
+        load_scenario(str(tmp_path))
+    p = _cli("run", "wayside_wheel_flat", "--set", "speed_kmh=[1", "--out",
+             str(tmp_path / "b"))
+    assert p.returncode == 2 and "Traceback" not in p.stderr and "--set speed_kmh" in p.stderr
