@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 
 from .qos import CLOCK_QOS, Qos, reliable
 
-__all__ = ["Topic", "simulator_topics", "resolve", "WHEELS", "IMPACTS", "DIAGNOSTICS",
-           "SLEEPERS", "CRIBS", "impacts_topic", "INPUT_DEPTH", "SUBSCRIBER_DEPTH"]
+__all__ = ["Topic", "simulator_topics", "resolve", "namespace_problem", "WHEELS", "IMPACTS",
+           "DIAGNOSTICS", "SLEEPERS", "CRIBS", "impacts_topic", "INPUT_DEPTH", "SUBSCRIBER_DEPTH"]
 
 WHEELS = ("w1_left", "w1_right", "w2_left", "w2_right")
 DIAGNOSTICS = "diagnostics"
@@ -31,6 +32,21 @@ class Topic:
     name: str       # absolute, resolved
     type: str       # pkg/msg/Type
     qos: Qos
+
+
+_TOKEN = re.compile(r"[A-Za-z][A-Za-z0-9_]*")
+
+
+def namespace_problem(namespace: str) -> str | None:
+    """Why ``namespace`` is not a valid ROS 2 namespace ('rail_dyn', '/a/b'), or None."""
+    tokens = namespace.strip().strip("/").split("/")
+    if namespace.strip() in ("", "/"):
+        return None  # the root namespace
+    for t in tokens:
+        if not _TOKEN.fullmatch(t) or "__" in t:
+            return (f"token {t!r}: a namespace is '/'-separated tokens of letters, digits and "
+                    f"single underscores, each starting with a letter (e.g. rail_dyn, /site/a)")
+    return None
 
 
 def resolve(namespace: str, relative: str) -> str:

@@ -20,6 +20,14 @@ from .params import WHEEL_NAMES
 __all__ = ["main"]
 
 
+def check_namespace(ns: str) -> None:
+    """--namespace as ROS 2 allows it, before any work."""
+    from msg_adapters.topics import namespace_problem
+    why = namespace_problem(ns)
+    if why:
+        raise RailDynError(f"--namespace: got {ns!r}; {why}")
+
+
 def parse_sets(items: list[str]) -> dict:
     """``key=value`` pairs; values are read as YAML scalars (160.0, true, per_sleeper)."""
     out = {}
@@ -341,6 +349,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
+        if getattr(args, "namespace", None) is not None:
+            check_namespace(args.namespace)
         return args.func(args)
     except SimulationDiverged as exc:  # a run that started and blew up: not bad input
         print(f"rail-dyn: error: {exc}", file=sys.stderr)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import copy
 import math
+import re
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Mapping, Optional
@@ -19,6 +20,10 @@ from .errors import ScenarioError
 from .params import ContactParams, IntegratorParams, TrackParams, VehicleParams
 from .schema import build, param
 from .yaml_input import load_yaml_file
+
+#: ROS 2 name rules for one token (ros2-notes: alphanumerics and '_', no leading digit, no
+#: repeated '_'); at most 100 characters
+_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,99}")
 
 __all__ = ["Scenario", "OutputParams", "Sensor", "load_scenario", "builtin_scenarios",
            "default_dt", "SCENARIO_DIR"]
@@ -152,6 +157,11 @@ class Scenario:
                 raise ScenarioError(f"{where}.min_wavelength_m: got {d.min_wavelength_m}; "
                                     f"allowed: >= 2 x contact.spring_spacing_m")
         names = [s.name for s in self.sensors]
+        for i, n in enumerate(names):  # a name becomes a topic token and a frame id
+            if not _NAME.fullmatch(n) or "__" in n:
+                raise ScenarioError(f"sensors[{i}].name: got {n!r}; allowed: letters, digits "
+                                    f"and single underscores, starting with a letter (a "
+                                    f"ROS 2 name token, e.g. crib_3_left)")
         if len(set(names)) != len(names):
             raise ScenarioError(f"sensors: duplicate names in {names}")
 

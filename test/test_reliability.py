@@ -118,3 +118,23 @@ def test_a_directory_or_a_bad_set_value_is_one_line(tmp_path):
     p = _cli("run", "wayside_wheel_flat", "--set", "speed_kmh=[1", "--out",
              str(tmp_path / "b"))
     assert p.returncode == 2 and "Traceback" not in p.stderr and "--set speed_kmh" in p.stderr
+
+
+@pytest.mark.parametrize("name", ["a b", "x/../y", "", "3crib", "crib__3", "c-1"])
+def test_sensor_names_are_ros_name_tokens(name):
+    from rail_dyn.errors import ScenarioError
+    with pytest.raises(ScenarioError, match=r"sensors\[0\]\.name"):
+        load_scenario("paper_wheel_flat", {"sensors": [
+            {"name": name, "kind": "rail", "rail": "left", "chainage_m": 1.0}]})
+
+
+@pytest.mark.parametrize("ns", ["a b/../x", "/rail_dyn//x", "1site", "a__b"])
+def test_bad_namespaces_are_refused_before_any_work(tmp_path, ns):
+    p = _cli("run", "wayside_wheel_flat", "--namespace", ns, "--out", str(tmp_path / "b"))
+    assert p.returncode == 2 and "--namespace" in p.stderr and "Traceback" not in p.stderr
+    assert not (tmp_path / "b").exists()
+
+
+def test_good_namespaces_pass():
+    from msg_adapters.topics import namespace_problem
+    assert all(namespace_problem(n) is None for n in ("rail_dyn", "/rail_dyn", "/site_2/a", ""))
