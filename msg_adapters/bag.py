@@ -24,7 +24,8 @@ from .qos import qos_yaml
 from .topics import Topic
 from .typestore import msgdef, type_hash
 
-__all__ = ["BagWriter", "BagMessage", "read_bag", "recover", "mcap_path", "BagError"]
+__all__ = ["BagWriter", "BagMessage", "read_bag", "recover", "mcap_path", "find_mcap",
+           "BagError"]
 
 ROS_DISTRO = "jazzy"
 #: libyaml's emitter where PyYAML has it (10x faster; the same YAML for these plain values)
@@ -43,7 +44,31 @@ class BagMessage(NamedTuple):
 
 
 def mcap_path(bag_dir: Path) -> Path:
+    """The file a new bag in ``bag_dir`` is written to (rosbag2's naming: ``<dir>_0.mcap``)."""
     return Path(bag_dir) / f"{Path(bag_dir).name}_0.mcap"
+
+
+def find_mcap(bag_dir: str | Path) -> Path:
+    """The MCAP file of an existing bag: the one its metadata.yaml names (a bag copied or
+    renamed keeps its file's name), else the only ``.mcap`` in the directory."""
+    bag_dir = Path(bag_dir)
+    if not bag_dir.is_dir():
+        raise BagError(f"{bag_dir}: no such bag directory")
+    meta = bag_dir / "metadata.yaml"
+    if meta.is_file():
+        try:
+            info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
+            names = info.get("relative_file_paths") or []
+        except Exception:  # noqa: BLE001 - a damaged metadata.yaml: look at the files
+            names = []
+        for name in names:
+            if (bag_dir / name).is_file() and str(name).endswith(".mcap"):
+                return bag_dir / name
+    found = sorted(bag_dir.glob("*.mcap"))
+    if len(found) == 1:
+        return found[0]
+    raise BagError(f"{bag_dir}: {'no' if not found else 'more than one'} .mcap file and no "
+                   f"metadata.yaml naming one; a rosbag2 bag directory holds one of each")
 
 
 class BagWriter:
@@ -157,7 +182,7 @@ def write_metadata(bag_dir: Path, topics: list[tuple[Topic, int]], first, last) 
 def read_bag(bag_dir: str | Path, topics=None, complete: bool = True) -> Iterator[BagMessage]:
     """Messages in log-time order. ``complete=False`` reads a bag without a summary (after a
     crash) record by record up to its last complete chunk."""
-    path = mcap_path(Path(bag_dir))
+    path = find_mcap(bag_dir)
     with open(path, "rb") as f:
         if complete:  # every chunk's CRC checked as it is read: damage is never data
             reader = make_reader(f, validate_crcs=True)
@@ -199,7 +224,7 @@ def recover(bag_dir: str | Path) -> int:
                                                       durability=q["durability"],
                                                       history=q["history"], depth=q["depth"])))
     msgs = list(read_bag(bag_dir, complete=False))
-    src = mcap_path(bag_dir)
+    src = find_mcap(bag_dir)
     backup = src.with_suffix(".mcap.broken")
     src.rename(backup)
     tmp_dir = bag_dir.with_name(bag_dir.name + ".recovering")
@@ -207,7 +232,7 @@ def recover(bag_dir: str | Path) -> int:
         by_name = {t.name: t for t in tops}
         for m in msgs:
             w.write(by_name[m.topic], m.data, m.log_time_ns)
-    mcap_path(tmp_dir).rename(src)
+    mcap_path(tmp_dir).rename(mcap_path(bag_dir))  # the name metadata.yaml gives it
     (tmp_dir / "metadata.yaml").replace(bag_dir / "metadata.yaml")
     tmp_dir.rmdir()
     # the metadata names the file by the directory: rewrite with the right name

@@ -138,3 +138,15 @@ def test_bad_namespaces_are_refused_before_any_work(tmp_path, ns):
 def test_good_namespaces_pass():
     from msg_adapters.topics import namespace_problem
     assert all(namespace_problem(n) is None for n in ("rail_dyn", "/rail_dyn", "/site_2/a", ""))
+
+
+def test_a_copied_bag_is_found_by_its_metadata(tmp_path):
+    import shutil
+    src = ROOT / "bags" / "wayside_wheel_flat"
+    copy = tmp_path / "copied"
+    shutil.copytree(src, copy)
+    assert sum(1 for _ in read_bag(copy)) == sum(1 for _ in read_bag(src))
+    p = _cli("detect", str(copy), "--json")
+    assert p.returncode == 0, p.stderr
+    (copy / "metadata.yaml").unlink()  # no metadata: the only .mcap there
+    assert sum(1 for _ in read_bag(copy)) > 10000
