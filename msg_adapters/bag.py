@@ -12,7 +12,11 @@ after a SIGKILL the file is readable up to its last chunk;
 
 from __future__ import annotations
 
+import os
+import signal
+import threading
 import time
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator, NamedTuple
 
@@ -82,6 +86,11 @@ class BagWriter:
                            f"overwrites one)")
         if compression not in ("zstd", "none"):
             raise BagError(f"compression: got {compression!r}; allowed: 'zstd', 'none'")
+        parent = self.dir.resolve().parent
+        while not parent.exists():  # the directories open() will make
+            parent = parent.parent
+        if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+            raise BagError(f"{self.dir}: {parent} is not writable; choose another place")
         self._chunk_size = chunk_size
         self._compression = compression
         self._channels: dict[str, tuple[int, Topic]] = {}
@@ -94,8 +103,14 @@ class BagWriter:
 
     # ---- lifecycle
     def open(self, topics: list[Topic]) -> "BagWriter":
-        self.dir.mkdir(parents=True)
-        self._file = open(mcap_path(self.dir), "wb")
+        try:
+            self.dir.mkdir(parents=True)
+            self._file = open(mcap_path(self.dir), "wb")
+            return self._open(topics)
+        except OSError as exc:
+            raise BagError(f"{self.dir}: cannot write the bag ({exc.strerror or exc})") from exc
+
+    def _open(self, topics: list[Topic]) -> "BagWriter":
         self._writer = McapWriter(self._file, chunk_size=self._chunk_size,
                                   compression=self._compression)
         self._writer.start(profile="ros2", library="rail_dyn")
@@ -116,8 +131,13 @@ class BagWriter:
     def write(self, topic: Topic, data: bytes, stamp_ns: int) -> None:
         cid, _ = self._channels[topic.name]
         seq = self._counts[topic.name]
-        self._writer.add_message(channel_id=cid, log_time=stamp_ns, data=data,
-                                 publish_time=stamp_ns, sequence=seq)
+        try:
+            self._writer.add_message(channel_id=cid, log_time=stamp_ns, data=data,
+                                     publish_time=stamp_ns, sequence=seq)
+        except OSError as exc:  # a full disk: the chunks written so far stay readable
+            raise BagError(f"{self.dir}: writing failed ({exc.strerror or exc}); the bag "
+                           f"holds what was written before, `rail-dyn recover` completes it") \
+                from exc
         self._counts[topic.name] = seq + 1
         if self._first is None:
             self._first = stamp_ns
@@ -126,11 +146,16 @@ class BagWriter:
     def close(self) -> None:
         if self.closed or self._writer is None:
             return
-        self._writer.finish()
-        self._file.flush()
-        self._file.close()
-        self._write_metadata()
-        self.closed = True
+        with _signals_held():  # a second Ctrl-C lands after the summary and metadata.yaml
+            try:
+                self._writer.finish()
+                self._file.flush()
+                self._file.close()
+                self._write_metadata()
+            except OSError as exc:
+                raise BagError(f"{self.dir}: closing failed ({exc.strerror or exc}); "
+                               f"`rail-dyn recover` completes it") from exc
+            self.closed = True
 
     def __enter__(self):
         return self
@@ -146,6 +171,20 @@ class BagWriter:
     def _write_metadata(self) -> None:
         write_metadata(self.dir, [(t, self._counts[name]) for name, (_, t) in
                                   self._channels.items()], self._first, self._last)
+
+
+@contextmanager
+def _signals_held():
+    """SIGINT and SIGTERM held (delivered on leaving) in the main thread."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held = {signal.SIGINT, signal.SIGTERM}
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def write_metadata(bag_dir: Path, topics: list[tuple[Topic, int]], first, last) -> None:
@@ -184,12 +223,13 @@ def read_bag(bag_dir: str | Path, topics=None, complete: bool = True) -> Iterato
     crash) record by record up to its last complete chunk."""
     path = find_mcap(bag_dir)
     with open(path, "rb") as f:
-        if complete:  # every chunk's CRC checked as it is read: damage is never data
-            reader = make_reader(f, validate_crcs=True)
-            it = reader.iter_messages(topics=topics, log_time_order=True)
-        else:
-            it = _iter_partial(f, topics)
         try:
+            if complete:  # every CRC checked (the file's, then each chunk's as it is read)
+                _check_file_crcs(f, path)
+                reader = make_reader(f, validate_crcs=True)
+                it = reader.iter_messages(topics=topics, log_time_order=True)
+            else:
+                it = _iter_partial(f, topics)
             for schema, channel, message in it:
                 yield BagMessage(channel.topic, schema.name if schema else "",
                                  message.log_time, bytes(message.data))
@@ -199,6 +239,42 @@ def read_bag(bag_dir: str | Path, topics=None, complete: bool = True) -> Iterato
             raise BagError(f"{path}: unreadable or damaged ({type(exc).__name__}: {exc}); "
                            f"`rail-dyn recover {Path(bag_dir)}` keeps its intact chunks") \
                 from exc
+
+
+def _check_file_crcs(f, path: Path) -> None:
+    """The summary's CRC (footer) and the data section's (DataEnd) where the writer gave them
+    (0: not given); BagError if either fails. Leaves ``f`` at the start."""
+    import struct
+    import zlib
+    f.seek(0, 2)
+    size = f.tell()
+    if size < 8 + 29 + 8:
+        raise BagError(f"{path}: {size} bytes, too short for an MCAP file with a summary")
+    f.seek(size - 8 - 29)
+    op, length, summary_start, _, summary_crc = struct.unpack("<BQQQI", f.read(29))
+    if op != 0x02 or length != 20:
+        raise BagError(f"{path}: no MCAP footer (written by a killed process? `rail-dyn "
+                       f"recover` completes it)")
+    if summary_crc and summary_start:
+        f.seek(summary_start)
+        got = zlib.crc32(f.read(size - 8 - 4 - summary_start))
+        if got != summary_crc:
+            raise BagError(f"{path}: damaged summary (CRC mismatch)")
+    if summary_start >= 13:
+        f.seek(summary_start - 13)
+        rec = f.read(13)
+        if rec[0] == 0x0F:
+            data_crc = struct.unpack("<I", rec[9:13])[0]
+            if data_crc:
+                f.seek(0)
+                crc, left = 0, summary_start - 13
+                while left:
+                    block = f.read(min(left, 1 << 20))
+                    crc, left = zlib.crc32(block, crc), left - len(block)
+                if crc != data_crc:
+                    raise BagError(f"{path}: damaged data section (CRC mismatch); `rail-dyn "
+                                   f"recover` keeps its intact chunks")
+    f.seek(0)
 
 
 def _iter_partial(f, topics):

@@ -60,6 +60,9 @@ class Progress:
 
 def cmd_simulate(args) -> int:
     sc = load_scenario(args.scenario, parse_sets(args.set))
+    if args.npz and not Path(args.npz).resolve().parent.is_dir():
+        raise RailDynError(f"--npz: got {args.npz!r}; its directory does not exist (checked "
+                           f"before the run)")
     sim = Simulation(sc)
     print(f"{sc.name}: {sc.description}".rstrip(": "))
     print(f"  V = {sc.speed_kmh:g} km/h, dt = {sim.dt:.4g} s, travel {sc.distance_m:g} m, "
@@ -346,7 +349,13 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _one_line_warning(message, category, filename, lineno, file=None, line=None):
+    return f"rail-dyn: warning: {message}\n"
+
+
 def main(argv=None) -> int:
+    import warnings
+    warnings.formatwarning = _one_line_warning
     args = build_parser().parse_args(argv)
     try:
         if getattr(args, "namespace", None) is not None:

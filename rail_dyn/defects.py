@@ -217,7 +217,7 @@ def parse_defect(data: Any, path: str):
     if not isinstance(data, Mapping) or "type" not in data:
         raise ScenarioError(f"{path}: got {data!r}; expected a mapping with a 'type' key, one of "
                             f"{', '.join(DEFECT_TYPES)}")
-    cls = DEFECT_TYPES.get(data["type"])
+    cls = DEFECT_TYPES.get(data["type"]) if isinstance(data["type"], str) else None
     if cls is None:
         raise ScenarioError(f"{path}.type: got {data['type']!r}; allowed: "
                             f"{', '.join(DEFECT_TYPES)}")

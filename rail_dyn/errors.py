@@ -1,6 +1,6 @@
 """Errors raised by rail_dyn. Imports nothing from the rest of the package."""
 
-__all__ = ["RailDynError", "ScenarioError", "SimulationDiverged"]
+__all__ = ["RailDynError", "ScenarioError", "SimulationDiverged", "ScenarioWarning"]
 
 
 class RailDynError(Exception):
@@ -18,3 +18,8 @@ class ScenarioError(RailDynError, ValueError):
 class SimulationDiverged(RailDynError):
     """The stepping produced a non-finite state or a contact force beyond any the model
     represents; the message names the step, the time, what diverged and the likely cause."""
+
+
+class ScenarioWarning(UserWarning):
+    """A valid scenario that probably does not do what was meant (a defect the run never
+    reaches); the command line prints it as one line."""

@@ -11,12 +11,13 @@ from __future__ import annotations
 import copy
 import math
 import re
+import warnings
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Mapping, Optional
 
 from .defects import RAIL_NAMES, WHEEL_DEFECTS, parse_defect
-from .errors import ScenarioError
+from .errors import ScenarioError, ScenarioWarning
 from .params import ContactParams, IntegratorParams, TrackParams, VehicleParams
 from .schema import build, param
 from .yaml_input import load_yaml_file
@@ -139,6 +140,10 @@ class Scenario:
             if hasattr(d, "first_contact_m") and not d.first_contact_m < circ:
                 raise ScenarioError(f"{where}.first_contact_m: got {d.first_contact_m}; allowed: "
                                     f"0 <= value < wheel circumference ({circ:.4f} m)")
+            if hasattr(d, "first_contact_m") and d.first_contact_m > self.distance_m:
+                warnings.warn(f"{where}: first contact at {d.first_contact_m:g} m of travel, "
+                              f"beyond distance_m = {self.distance_m:g} m: the run never reaches "
+                              f"this defect", ScenarioWarning, stacklevel=2)
             if hasattr(d, "length_m") and hasattr(d, "first_contact_m") \
                     and not d.length_m < min(R, 2 * (self.contact_half_window() - 0.005)):
                 raise ScenarioError(f"{where}.length_m: got {d.length_m}; allowed: < "
@@ -175,6 +180,9 @@ def _merge(base: dict, top: dict) -> dict:
 
 def _set_dotted(data: dict, key: str, value: Any) -> None:
     parts = key.split(".")
+    for p in parts:
+        if p.startswith("-") and p[1:].isdigit():  # Python would count from the end
+            raise IndexError(f"list index {p}: allowed: 0, 1, ...")
     node = data
     for i, p in enumerate(parts[:-1]):
         nxt = parts[i + 1]

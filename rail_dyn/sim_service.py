@@ -95,6 +95,9 @@ class SimulatorService:
         if not (diagnostics_period_s > 0 and math.isfinite(diagnostics_period_s)):
             raise ScenarioError(f"diagnostics_period_s: got {diagnostics_period_s!r}; "
                                 f"allowed: > 0")
+        if output_rate_hz * scenario.dt > 1.0 + 1e-9:
+            raise ScenarioError(f"output_rate_hz: got {output_rate_hz:g}; allowed: <= 1/dt_s = "
+                                f"{1 / scenario.dt:,.0f} Hz (one sample a step at most)")
         self.scenario = scenario
         self.rail_sensors = [s for s in scenario.sensors if s.kind == "rail"]
         self.sleeper_sensors = [s for s in scenario.sensors if s.kind == "sleeper"]

@@ -150,3 +150,52 @@ def test_a_copied_bag_is_found_by_its_metadata(tmp_path):
     assert p.returncode == 0, p.stderr
     (copy / "metadata.yaml").unlink()  # no metadata: the only .mcap there
     assert sum(1 for _ in read_bag(copy)) > 10000
+
+
+def test_silent_accepts_are_refused_or_said():
+    from rail_dyn.errors import ScenarioError, ScenarioWarning
+    from rail_dyn.sim_service import SimulatorService
+    sc = load_scenario("wayside_wheel_flat")
+    with pytest.raises(ScenarioError, match=r"output_rate_hz: got 1e\+06; allowed: <= 1/dt_s"):
+        SimulatorService(sc, output_rate_hz=1e6)
+    with pytest.raises(ScenarioError, match="list index -1"):
+        load_scenario("paper_wheel_flat", {"defects.-1.length_m": 0.03})
+    with pytest.raises(ScenarioError, match=r"defects\[0\]\.type: got \['wheel_flat'\]"):
+        load_scenario("paper_wheel_flat", {"defects.0.type": ["wheel_flat"]})
+    with pytest.warns(ScenarioWarning, match="never reaches"):
+        load_scenario("paper_wheel_flat", {"distance_m": 0.5})
+
+
+def test_output_paths_are_checked_before_the_run(tmp_path):
+    p = _cli("simulate", "paper_wheel_flat", "--npz", str(tmp_path / "no" / "r.npz"))
+    assert p.returncode == 2 and "--npz" in p.stderr and "steps in" not in p.stdout
+    a_file = tmp_path / "f"
+    a_file.write_text("x")
+    p = _cli("run", "wayside_wheel_flat", "--out", str(a_file / "bag"))
+    assert p.returncode == 2 and "not writable" in p.stderr and "outputs every" not in p.stdout
+    p = _cli("simulate", "paper_wheel_flat", "--set", "distance_m=0.3")
+    assert p.returncode == 0 and "rail-dyn: warning:" in p.stderr and "never reaches" in p.stderr
+
+
+@pytest.mark.slow
+def test_double_ctrl_c_leaves_metadata_true(tmp_path):
+    import signal
+    import time
+
+    import yaml
+    out = tmp_path / "bag"
+    p = subprocess.Popen([sys.executable, "-m", "rail_dyn.cli", "run", "wayside_wheel_flat",
+                          "--set", "integrator.kernel=compiled", "--out", str(out)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    from msg_adapters.bag import mcap_path
+    t0 = time.monotonic()
+    while not (mcap_path(out).exists() and mcap_path(out).stat().st_size > 300_000):
+        assert time.monotonic() - t0 < 120 and p.poll() is None
+        time.sleep(0.05)
+    p.send_signal(signal.SIGINT)
+    time.sleep(0.005)
+    p.send_signal(signal.SIGINT)
+    p.communicate(timeout=60)
+    assert p.returncode == 130
+    info = yaml.safe_load((out / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert info["message_count"] == sum(1 for _ in read_bag(out)) > 0

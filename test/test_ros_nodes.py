@@ -123,15 +123,15 @@ def _finish(p, timeout=120):
 @pytest.mark.slow
 def test_wayside_in_another_namespace_every_sample_and_live_equals_offline(tmp_path):
     """`rail-dyn wayside` (detector first, then the simulator, both `-r __ns:=/other`, paced):
-    a real rclpy subscriber gets every sample of every reliable topic in order, byte for byte
-    the bag's; the detector's passages on /other/wayside/impacts equal the offline report; the
-    offered type hashes are Jazzy's."""
+    a real rclpy subscriber gets every sample of every reliable topic from the one it
+    matched at, in order, byte for byte the bag's; the detector's passages on
+    /other/wayside/impacts equal the offline report; the offered type hashes are Jazzy's."""
     out = tmp_path / "listened.json"
     lp, ll = listener("/other", out, idle="8")
     bag = tmp_path / "bag"
     # paced (the run lasts ~5 s, ~10k messages/s): this Python helper keeps up, so it must
-    # get everything; unpaced, the simulator publishes faster than a Python callback a
-    # message takes them and a helper under CI load lost up to 2/3 of a topic
+    # lose nothing once matched; unpaced, the simulator publishes faster than a Python
+    # callback a message takes them
     w = _popen(PY + ["rail_dyn.cli", "wayside", "wayside_wheel_flat", "--namespace", "other",
                      "--out", str(bag), "--pace", "0.05"])
     wl = Lines(w)
@@ -148,8 +148,13 @@ def test_wayside_in_another_namespace_every_sample_and_live_equals_offline(tmp_p
     for topic, payloads in want.items():
         if topic == "/clock":  # best effort, depth 1: may drop by design
             continue
-        assert got["topics"][topic] == payloads, \
-            f"{topic}: {len(got['topics'][topic])} of {len(payloads)}, or changed"
+        # every sample from the one it matched at to the end, in order, byte for byte: the
+        # simulator waits for the subscribers it has discovered, but under CI load DDS
+        # discovery of this helper took up to a second more (the first 491-831 samples)
+        mine = got["topics"][topic]
+        assert mine and mine == payloads[len(payloads) - len(mine):], \
+            f"{topic}: {len(mine)} of {len(payloads)}, not a complete tail, or changed"
+        assert len(mine) >= len(payloads) // 2, f"{topic}: matched late ({len(mine)})"
     assert live_values(got["impacts"]) == offline_values(bag)
     assert [v["side"] for v in live_values(got["impacts"]) if v] and \
         sum(s["level"] == 1 for s in got["impacts"] if "wheel" in s["name"]) == 1
