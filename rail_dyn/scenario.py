@@ -167,6 +167,12 @@ class Scenario:
                 raise ScenarioError(f"sensors[{i}].name: got {n!r}; allowed: letters, digits "
                                     f"and single underscores, starting with a letter (a "
                                     f"ROS 2 name token, e.g. crib_3_left)")
+        for i, sn in enumerate(self.sensors):  # the detector locates a crib by its name
+            want = f"crib_{sn.sleeper_index}_{sn.rail}"
+            if sn.kind == "crib" and sn.name != want:
+                raise ScenarioError(f"sensors[{i}].name: got {sn.name!r}; allowed for a crib: "
+                                    f"crib_<sleeper_index>_<rail>, here {want!r} (the wayside "
+                                    f"detector reads a crib's place from its name)")
         if len(set(names)) != len(names):
             raise ScenarioError(f"sensors: duplicate names in {names}")
 

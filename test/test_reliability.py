@@ -199,3 +199,10 @@ def test_double_ctrl_c_leaves_metadata_true(tmp_path):
     assert p.returncode == 130
     info = yaml.safe_load((out / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert info["message_count"] == sum(1 for _ in read_bag(out)) > 0
+
+
+def test_a_crib_is_named_by_its_place():
+    from rail_dyn.errors import ScenarioError
+    with pytest.raises(ScenarioError, match=r"sensors\[0\]\.name: got 'c'.*'crib_1_left'"):
+        load_scenario("wayside_wheel_flat", {"sensors": [
+            {"name": "c", "kind": "crib", "rail": "left", "sleeper_index": 1}]})
