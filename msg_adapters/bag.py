@@ -17,6 +17,7 @@ import signal
 import threading
 import time
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator, NamedTuple
 
@@ -28,8 +29,8 @@ from .qos import qos_yaml
 from .topics import Topic
 from .typestore import msgdef, type_hash
 
-__all__ = ["BagWriter", "BagMessage", "read_bag", "recover", "mcap_path", "find_mcap",
-           "BagError"]
+__all__ = ["BagWriter", "BagMessage", "read_bag", "recover", "RecoverReport", "mcap_path",
+           "find_mcap", "BagError"]
 
 ROS_DISTRO = "jazzy"
 #: libyaml's emitter where PyYAML has it (10x faster; the same YAML for these plain values)
@@ -187,8 +188,11 @@ def _signals_held():
         signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
-def write_metadata(bag_dir: Path, topics: list[tuple[Topic, int]], first, last) -> None:
-    """metadata.yaml, version 9 (rosbag2 Jazzy)."""
+def write_metadata(bag_dir: Path, topics: list[tuple[Topic, int]], first, last,
+                   file_name: str | None = None) -> None:
+    """metadata.yaml, version 9 (rosbag2 Jazzy), naming ``file_name`` (default: the name a
+    new bag's file gets)."""
+    file_name = file_name or mcap_path(bag_dir).name
     first = first or 0
     duration = (last - first) if last is not None else 0
     total = sum(n for _, n in topics)
@@ -205,8 +209,8 @@ def write_metadata(bag_dir: Path, topics: list[tuple[Topic, int]], first, last) 
              "message_count": n} for t, n in topics],
         "compression_format": "",
         "compression_mode": "",
-        "relative_file_paths": [mcap_path(bag_dir).name],
-        "files": [{"path": mcap_path(bag_dir).name,
+        "relative_file_paths": [file_name],
+        "files": [{"path": file_name,
                    "starting_time": {"nanoseconds_since_epoch": first},
                    "duration": {"nanoseconds": duration}, "message_count": total}],
         "custom_data": {"writer": "rail_dyn", "written_at": time.strftime("%Y-%m-%dT%H:%M:%S")},
@@ -286,32 +290,72 @@ def _iter_partial(f, topics):
         return
 
 
-def recover(bag_dir: str | Path) -> int:
-    """Rewrite a bag whose writer was killed: keep every message of its complete chunks, write
-    the summary and metadata.yaml. Returns the number of messages kept."""
-    bag_dir = Path(bag_dir)
-    meta = yaml.safe_load((bag_dir / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+@dataclass
+class RecoverReport:
+    kept: int                 # messages in the recovered bag
+    dropped: list             # (file offset, start ns, end ns, reason) of each damaged part
+    torn_tail: bool           # the file ended inside a record (a killed writer)
+    backup: Path              # the original file, kept as it was
+
+    @property
+    def lost_anything(self) -> bool:
+        return bool(self.dropped) or self.torn_tail
+
+
+def recover(bag_dir: str | Path) -> RecoverReport:
+    """Rewrite a bag whose writer was killed, or whose file is damaged, complete: every
+    message of every intact chunk (resyncing after a damaged one, ``mcap_scan.py``), a
+    summary and a true metadata.yaml. Never loses what it was given: the recovered file is
+    written beside the original and swapped in atomically once complete; the original is
+    kept (``<file>.broken``, or ``.broken.1``, ... if that exists), so a rerun, or a run
+    killed at any point, loses nothing."""
+    from .mcap_scan import scan
     from .qos import Qos
-    tops = []
-    for entry in meta["topics_with_message_count"]:
-        tm = entry["topic_metadata"]
-        q = tm["offered_qos_profiles"][0]
-        tops.append(Topic(tm["name"], tm["type"], Qos(reliability=q["reliability"],
-                                                      durability=q["durability"],
-                                                      history=q["history"], depth=q["depth"])))
-    msgs = list(read_bag(bag_dir, complete=False))
+    bag_dir = Path(bag_dir)
     src = find_mcap(bag_dir)
-    backup = src.with_suffix(".mcap.broken")
-    src.rename(backup)
-    tmp_dir = bag_dir.with_name(bag_dir.name + ".recovering")
-    with BagWriter(tmp_dir).open(tops) as w:
-        by_name = {t.name: t for t in tops}
-        for m in msgs:
-            w.write(by_name[m.topic], m.data, m.log_time_ns)
-    mcap_path(tmp_dir).rename(mcap_path(bag_dir))  # the name metadata.yaml gives it
-    (tmp_dir / "metadata.yaml").replace(bag_dir / "metadata.yaml")
-    tmp_dir.rmdir()
-    # the metadata names the file by the directory: rewrite with the right name
-    write_metadata(bag_dir, [(t, sum(1 for m in msgs if m.topic == t.name)) for t in tops],
-                   msgs[0].log_time_ns if msgs else None, msgs[-1].log_time_ns if msgs else None)
-    return len(msgs)
+    res = scan(src.read_bytes())
+    topics, by_cid = [], {}
+    for cid, (topic, sid, enc, meta) in sorted(res.channels.items()):
+        typ = res.schemas.get(sid, ("",))[0]
+        try:
+            q = yaml.safe_load(meta.get("offered_qos_profiles", "")) or [{}]
+            q = q[0]
+            qos = Qos(reliability=q.get("reliability", "reliable"),
+                      durability=q.get("durability", "volatile"),
+                      history=q.get("history", "keep_last"), depth=int(q.get("depth", 10)))
+        except Exception:  # noqa: BLE001 - damaged metadata: the default profile
+            qos = Qos()
+        by_cid[cid] = Topic(topic, typ, qos)
+        topics.append(by_cid[cid])
+    msgs = sorted((m for m in res.messages if m[0] in by_cid), key=lambda m: (m[2], m[0], m[1]))
+    tmp = src.with_name(f".{src.name}.recovering")
+    with open(tmp, "wb") as f:
+        w = McapWriter(f)
+        w.start(profile="ros2", library="rail_dyn recover")
+        sids, cids = {}, {}
+        for cid, t in by_cid.items():
+            sid = res.channels[cid][1]
+            if sid not in sids:
+                name, enc, data = res.schemas.get(sid, (t.type, "ros2msg", b""))
+                sids[sid] = w.register_schema(name, enc, data)
+            cids[cid] = w.register_channel(t.name, res.channels[cid][2], sids[sid],
+                                           res.channels[cid][3])
+        for cid, seq, log, pub, data in msgs:
+            w.add_message(cids[cid], log, data, pub, seq)
+        w.finish()
+        os.fsync(f.fileno())
+    backup = src.with_name(src.name + ".broken")
+    k = 0
+    while backup.exists():  # never overwrite an earlier backup
+        k += 1
+        backup = src.with_name(f"{src.name}.broken.{k}")
+    os.link(src, backup)        # the original stays, whatever happens next
+    os.replace(tmp, src)        # atomic: the bag's file is the old or the new one, whole
+    counts = {t.name: 0 for t in topics}
+    for cid, *_ in msgs:
+        counts[by_cid[cid].name] += 1
+    write_metadata(bag_dir, [(t, counts[t.name]) for t in topics],
+                   msgs[0][2] if msgs else None, msgs[-1][2] if msgs else None,
+                   file_name=src.name)
+    return RecoverReport(kept=len(msgs), dropped=res.dropped, torn_tail=res.torn_tail,
+                         backup=backup)

@@ -214,9 +214,17 @@ def cmd_wayside(args) -> int:
 
 def cmd_recover(args) -> int:
     from msg_adapters.bag import recover
-    n = recover(args.bag)
-    print(f"{args.bag}: rewritten with summary and metadata, {n} messages kept")
-    return 0
+    rep = recover(args.bag)
+    print(f"{args.bag}: rewritten with summary and metadata, {rep.kept} messages kept; the "
+          f"original file is kept as {rep.backup.name}")
+    for offset, start, end, why in rep.dropped:
+        span = (f"messages of {start / 1e9:.6f}-{end / 1e9:.6f} s" if start is not None
+                and end is not None and end >= start else "its messages")
+        print(f"  dropped: {why} at byte {offset} ({span})", file=sys.stderr)
+    if rep.torn_tail:
+        print("  dropped: the file's last, unfinished chunk (the writer was stopped inside it)",
+              file=sys.stderr)
+    return 1 if rep.lost_anything else 0
 
 
 def _one_core() -> str:

@@ -236,8 +236,9 @@ def test_killed_run_is_readable_and_recoverable(tmp_path):
     assert len(partial) > 1000
     for m in partial[:50] + partial[-50:]:
         decode(m.type, m.data)  # every message of the complete chunks decodes
-    n = recover(out)
-    assert n == len(partial)
+    rep = recover(out)
+    n = rep.kept
+    assert n == len(partial) and not rep.dropped  # a chunk is written whole: no torn tail
     with open(mcap_path(out), "rb") as f:
         assert make_reader(f).get_summary().statistics.message_count == n
     info = yaml.safe_load((out / "metadata.yaml").read_text())["rosbag2_bagfile_information"]

@@ -206,3 +206,57 @@ def test_a_crib_is_named_by_its_place():
     with pytest.raises(ScenarioError, match=r"sensors\[0\]\.name: got 'c'.*'crib_1_left'"):
         load_scenario("wayside_wheel_flat", {"sensors": [
             {"name": "c", "kind": "crib", "rail": "left", "sleeper_index": 1}]})
+
+
+def _damaged_copy(tmp_path, chunk_no=10):
+    """The example bag with one bit flipped in the middle of chunk ``chunk_no``: (bag, the
+    original file's bytes, messages in that chunk's time range)."""
+    import shutil
+
+    from mcap.reader import make_reader
+
+    from msg_adapters.bag import find_mcap
+    bag = tmp_path / "bag"
+    shutil.copytree(ROOT / "bags" / "wayside_wheel_flat", bag)
+    path = find_mcap(bag)
+    with open(path, "rb") as f:
+        ci = make_reader(f).get_summary().chunk_indexes[chunk_no]
+    raw = bytearray(path.read_bytes())
+    raw[ci.chunk_start_offset + ci.chunk_length // 2] ^= 0x04
+    path.write_bytes(bytes(raw))
+    return bag, bytes(raw), ci
+
+
+def test_recover_keeps_every_intact_chunk_after_a_bad_one_and_says_what_it_dropped(tmp_path):
+    bag, damaged, ci = _damaged_copy(tmp_path)
+    total = sum(1 for _ in read_bag(ROOT / "bags" / "wayside_wheel_flat"))
+    p = _cli("recover", str(bag))
+    assert p.returncode == 1, p.stderr  # something was lost: not 0
+    assert "dropped: damaged chunk" in p.stderr and f"{ci.message_start_time / 1e9:.6f}" \
+        in p.stderr
+    kept = list(read_bag(bag))  # complete again: summary, CRCs
+    assert total - 2000 < len(kept) < total  # one chunk's messages (~870) lost, no more
+    assert (bag / "wayside_wheel_flat_0.mcap.broken").read_bytes() == damaged
+    # a second recover keeps the first backup and loses nothing more
+    p = _cli("recover", str(bag))
+    assert p.returncode == 0 and sum(1 for _ in read_bag(bag)) == len(kept)
+    assert (bag / "wayside_wheel_flat_0.mcap.broken").read_bytes() == damaged
+    assert (bag / "wayside_wheel_flat_0.mcap.broken.1").exists()
+
+
+def test_recover_stopped_before_the_swap_leaves_the_original_and_can_rerun(tmp_path,
+                                                                           monkeypatch):
+    import msg_adapters.bag as bagmod
+    bag, damaged, _ = _damaged_copy(tmp_path, 3)
+    path = bagmod.find_mcap(bag)
+
+    def killed(*a, **k):
+        raise KeyboardInterrupt  # as a kill would land between writing and swapping
+    monkeypatch.setattr(bagmod.os, "replace", killed)
+    with pytest.raises(KeyboardInterrupt):
+        bagmod.recover(bag)
+    assert path.read_bytes() == damaged  # untouched
+    monkeypatch.undo()
+    rep = bagmod.recover(bag)
+    assert rep.kept > 40_000 and len(rep.dropped) == 1
+    assert sum(1 for _ in read_bag(bag)) == rep.kept
