@@ -541,17 +541,24 @@ class Simulation:
         is called about 100 times."""
         n = self._steps_for(distance, duration)
         every = every or self.output_every()
-        total = n // every + 1
-        blocks = [_as_block(self.sample())]
+        total = 1 + n // every + (1 if n % every else 0)  # the start, each interval, the end
+        first = _as_block(self.sample())
+        # the arrays at their final size, filled block by block (no second copy at the end)
+        data = {k: np.empty((total,) + v.shape[1:], dtype=v.dtype) for k, v in first.items()}
+        for k, v in first.items():
+            data[k][0] = v[0]
         got = 1
         for block in self._pieces(n, every, max(256, min(4096, total // 100))):
-            blocks.append(block)
-            got += block["t"].size
+            S = block["t"].size
+            for k in data:
+                data[k][got:got + S] = block[k]
+            got += S
             if progress is not None and got < total:
                 progress(got / total)
+        if got != total:
+            raise RuntimeError(f"run: {got} samples recorded, {total} expected")
         if progress is not None:
             progress(1.0)
-        data = {k: np.concatenate([b[k] for b in blocks]) for k in blocks[0]}
         return Result.from_arrays(data, self, peak=self.peak_force.copy(),
                                   minimum=self.min_force.copy())
 
