@@ -313,7 +313,10 @@ def recover(bag_dir: str | Path) -> RecoverReport:
     from .qos import Qos
     bag_dir = Path(bag_dir)
     src = find_mcap(bag_dir)
-    res = scan(src.read_bytes())
+    try:
+        res = scan(src.read_bytes())
+    except (OSError, ValueError) as exc:  # empty, not MCAP, unreadable: nothing to rewrite
+        raise BagError(f"{src}: cannot be recovered ({exc}); it is left as it is") from exc
     topics, by_cid = [], {}
     for cid, (topic, sid, enc, meta) in sorted(res.channels.items()):
         typ = res.schemas.get(sid, ("",))[0]

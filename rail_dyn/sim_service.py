@@ -24,7 +24,7 @@ from msg_adapters.typestore import serialize
 
 from .errors import ScenarioError, SimulationDiverged
 from .scenario import Scenario
-from .simulation import Simulation
+from .simulation import Simulation, as_block
 
 __all__ = ["SimulatorService", "RunSummary", "StopOnSignal", "sleeper_channel_names",
            "service_topics"]
@@ -156,7 +156,7 @@ class SimulatorService:
 
     def sample_messages(self, sample: dict) -> list[tuple[Topic, bytes]]:
         """The messages of one output sample (``Simulation.sample``), in publishing order."""
-        block = {k: np.asarray(v)[None] for k, v in sample.items()}
+        block = as_block(sample)
         return [(topic, data[0]) for topic, data, have in self.block_messages(block)
                 if have is None or have[0]]
 
@@ -203,7 +203,7 @@ class SimulatorService:
         # samples a kernel call: long calls; short ones when paced, so that publishing keeps
         # to the pace within about a millisecond of simulated time
         piece = self.every * (max(1, int(1e-3 / (self.every * sim.dt))) if pace > 0 else 256)
-        block = {k_: np.asarray(v)[None] for k_, v in sim.sample().items()}
+        block = as_block(sim.sample())
         last = sim.step_index
         try:
             while True:
@@ -269,7 +269,7 @@ class SimulatorService:
 
 def _with_sample(block: dict, sample: dict) -> dict:
     """``block`` with one more sample (a ``Simulation.sample`` dict) appended."""
-    one = {k: np.asarray(v)[None] for k, v in sample.items()}
+    one = as_block(sample)
     if not block:
         return one
     return {k: np.concatenate([v, one[k]]) for k, v in block.items() if k in one}

@@ -24,7 +24,7 @@ from .statics import StaticState, solve_static
 from .system import CoupledSystem
 from .track import UNIT_DOFS
 
-__all__ = ["Simulation", "AUTO_MODAL_MAX_DOF", "DIVERGED_FORCE_RATIO"]
+__all__ = ["Simulation", "AUTO_MODAL_MAX_DOF", "DIVERGED_FORCE_RATIO", "as_block"]
 
 #: a contact force beyond this many static wheel loads is taken as a numerical blow-up: the
 #: paper's flats reach 2-4 (Figs. 10-11), the largest wheel-flat impacts measured in service
@@ -516,7 +516,7 @@ class Simulation:
                 block = self.record(k, every)
             else:  # the end of the run between two output steps
                 self.step(k)
-                block = _as_block(self.sample())
+                block = as_block(self.sample())
             done += k
             yield block
 
@@ -542,7 +542,7 @@ class Simulation:
         n = self._steps_for(distance, duration)
         every = every or self.output_every()
         total = 1 + n // every + (1 if n % every else 0)  # the start, each interval, the end
-        first = _as_block(self.sample())
+        first = as_block(self.sample())
         # the arrays at their final size, filled block by block (no second copy at the end)
         data = {k: np.empty((total,) + v.shape[1:], dtype=v.dtype) for k, v in first.items()}
         for k, v in first.items():
@@ -586,6 +586,6 @@ def _group_filter(scenario, groups) -> Callable[[str], bool]:
     return keep
 
 
-def _as_block(sample: dict) -> dict:
+def as_block(sample: dict) -> dict:
     """A :meth:`Simulation.sample` dict as a block of one sample."""
     return {k: np.asarray(v)[None] for k, v in sample.items()}

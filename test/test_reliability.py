@@ -260,3 +260,28 @@ def test_recover_stopped_before_the_swap_leaves_the_original_and_can_rerun(tmp_p
     rep = bagmod.recover(bag)
     assert rep.kept > 40_000 and len(rep.dropped) == 1
     assert sum(1 for _ in read_bag(bag)) == rep.kept
+
+
+def test_a_damaged_summary_is_an_error(tmp_path):
+    import shutil
+
+    from msg_adapters.bag import BagError, find_mcap
+    bag = tmp_path / "bag"
+    shutil.copytree(ROOT / "bags" / "wayside_wheel_flat", bag)
+    path = find_mcap(bag)
+    raw = bytearray(path.read_bytes())
+    raw[-8 - 29 - 200] ^= 0x01  # inside the summary, before the footer
+    path.write_bytes(bytes(raw))
+    with pytest.raises(BagError, match="damaged summary"):
+        list(read_bag(bag))
+
+
+@pytest.mark.parametrize("content", [b"", b"not an mcap file at all", b"\x89MCAP0\r\n"])
+def test_recover_of_an_empty_or_foreign_file_is_one_line_and_leaves_it(tmp_path, content):
+    bag = tmp_path / "bag"
+    bag.mkdir()
+    f = bag / "bag_0.mcap"
+    f.write_bytes(content)
+    p = _cli("recover", str(bag))
+    assert p.returncode in (0, 2) and "Traceback" not in p.stderr, p.stderr  # 0: magic only
+    assert f.read_bytes() == content or (bag / "bag_0.mcap.broken").read_bytes() == content
