@@ -15,7 +15,6 @@ from __future__ import annotations
 import os
 import signal
 import threading
-import time
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,6 +22,8 @@ from typing import Iterator, NamedTuple
 
 import yaml
 from mcap.reader import NonSeekingReader, make_reader
+
+from rail_dyn.errors import RailDynError
 
 from .mcap_writer import McapWriter
 from .qos import qos_yaml
@@ -37,8 +38,9 @@ ROS_DISTRO = "jazzy"
 _DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 
 
-class BagError(Exception):
-    """A bag that cannot be written or read."""
+class BagError(RailDynError):
+    """A bag that cannot be written or read (a :class:`~rail_dyn.errors.RailDynError`, like
+    every error the project raises on purpose)."""
 
 
 class BagMessage(NamedTuple):
@@ -176,16 +178,32 @@ class BagWriter:
 
 @contextmanager
 def _signals_held():
-    """SIGINT and SIGTERM held (delivered on leaving) in the main thread."""
+    """SIGINT and SIGTERM held in the main thread, delivered on leaving. Both levels: the
+    mask holds signals that arrive now, and the Python handlers are swapped for ones that
+    only note the signal, since one that arrived just before (its C handler already ran) is
+    handled by Python at the next bytecode, possibly inside the block."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    held = {signal.SIGINT, signal.SIGTERM}
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    held = (signal.SIGINT, signal.SIGTERM)
+    noted = []
+    handlers = {sig: signal.signal(sig, lambda signum, frame: noted.append(signum))
+                for sig in held}
+    old_mask = signal.pthread_sigmask(signal.SIG_BLOCK, set(held))
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        signal.pthread_sigmask(signal.SIG_SETMASK, old_mask)  # a held one is noted here
+        for sig, handler in handlers.items():
+            signal.signal(sig, handler)
+        for signum in noted:  # to the handlers the program set, in order
+            handler = handlers[signum]
+            if callable(handler):
+                handler(signum, None)
+            elif handler == signal.SIG_DFL and signum == signal.SIGINT:
+                raise KeyboardInterrupt
+            elif handler == signal.SIG_DFL:
+                signal.raise_signal(signum)
 
 
 def write_metadata(bag_dir: Path, topics: list[tuple[Topic, int]], first, last,
@@ -213,7 +231,7 @@ def write_metadata(bag_dir: Path, topics: list[tuple[Topic, int]], first, last,
         "files": [{"path": file_name,
                    "starting_time": {"nanoseconds_since_epoch": first},
                    "duration": {"nanoseconds": duration}, "message_count": total}],
-        "custom_data": {"writer": "rail_dyn", "written_at": time.strftime("%Y-%m-%dT%H:%M:%S")},
+        "custom_data": {"writer": "rail_dyn"},  # no clock time: repeatable bags
         "ros_distro": ROS_DISTRO,
     }
     tmp = Path(bag_dir) / "metadata.yaml.tmp"

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .bag import read_bag
+from .bag import BagError, read_bag
 from .topics import CRIBS, SLEEPERS, WHEELS
 from .typestore import deserialize
 
@@ -20,10 +20,15 @@ def _t(stamp) -> float:
 
 def namespace_of(bag_dir: str | Path) -> str:
     """The simulator namespace of a bag: the prefix of its wheels/... topics."""
+    seen = set()
     for m in read_bag(bag_dir):
-        if "/wheels/" in m.topic:
+        if "/wheels/" in m.topic and m.topic.endswith("/contact_force"):
             return m.topic.split("/wheels/")[0]
-    raise ValueError(f"{bag_dir}: no rail_dyn wheel topics in this bag")
+        seen.add(m.topic)
+    listed = ", ".join(sorted(seen)[:5]) + (", ..." if len(seen) > 5 else "")
+    raise BagError(f"{bag_dir}: not a rail_dyn bag (no <namespace>/wheels/<wheel>/contact_force "
+                   f"topic; it has {listed or 'no messages'}); record one with `rail-dyn run "
+                   f"SCENARIO --out BAG` or the simulator node")
 
 
 def seat_forces(bag_dir: str | Path, namespace: str | None = None):
@@ -45,7 +50,9 @@ def joint_efforts(bag_dir, relative: str, namespace: str | None = None):
         t.append(_t(js.header.stamp))
         rows.append(np.asarray(js.effort, dtype=float))
     if names is None:
-        raise ValueError(f"{bag_dir}: no {ns}/{relative} messages (no such sensors)")
+        raise BagError(f"{bag_dir}: no {ns}/{relative} messages: the scenario it was recorded "
+                       f"from has no such sensors (the wayside scenarios have them, e.g. "
+                       f"wayside_wheel_flat)")
     return np.array(t), np.array(rows), names
 
 

@@ -99,7 +99,8 @@ def cmd_run(args) -> int:
     if args.out is None and args.transport != "dds":
         raise RailDynError("--out BAG_DIR is required (or --transport dds to publish live)")
     bag = BagWriter(args.out) if args.out else None  # refuses an existing one before set-up
-    svc = SimulatorService(sc, namespace=args.namespace, output_rate_hz=args.rate)
+    svc = SimulatorService(sc, namespace=args.namespace, output_rate_hz=args.rate,
+                           wall_clock_diagnostics=args.wall_clock_diagnostics)
     sinks = []
     if bag is not None:
         sinks.append(bag)
@@ -305,6 +306,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--rate", type=float, default=10_000.0, metavar="HZ",
                    help="output rate in simulated time (default 10000)")
     s.add_argument("--namespace", default="rail_dyn", help="topic namespace (default rail_dyn)")
+    s.add_argument("--wall-clock-diagnostics", action="store_true",
+                   help="put steps_per_second and real_time_factor in /diagnostics (off: "
+                        "identical inputs give byte-identical bags)")
     s.add_argument("--pace", type=float, default=0.0,
                    help="real-time pacing factor (0: as fast as possible)")
     s.add_argument("--progress", action="store_true", help="progress bar even when not a tty")
@@ -329,6 +333,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--namespace", default="rail_dyn", help="nodes' namespace (default rail_dyn)")
     s.add_argument("--rate", type=float, default=10_000.0, metavar="HZ",
                    help="output rate in simulated time (default 10000)")
+    s.add_argument("--wall-clock-diagnostics", action="store_true",
+                   help="put steps_per_second and real_time_factor in /diagnostics (off: "
+                        "identical inputs give byte-identical bags)")
     s.add_argument("--pace", type=float, default=0.0,
                    help="real-time pacing factor (0: as fast as possible)")
     s.add_argument("--plots", metavar="DIR", help="write a PNG of the detector's view")
@@ -372,13 +379,7 @@ def main(argv=None) -> int:
     except SimulationDiverged as exc:  # a run that started and blew up: not bad input
         print(f"rail-dyn: error: {exc}", file=sys.stderr)
         return 3
-    except RailDynError as exc:
-        print(f"rail-dyn: error: {exc}", file=sys.stderr)
-        return 2
-    except Exception as exc:  # a bag that cannot be written or read: one line, no traceback
-        from msg_adapters.bag import BagError
-        if not isinstance(exc, BagError):
-            raise
+    except RailDynError as exc:  # bad input, and bags that cannot be written or read
         print(f"rail-dyn: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -86,10 +86,14 @@ class SimulatorService:
         output_rate_hz: sample rate in simulated time (>= this rate: every floor(1/(rate dt))
             steps); default 10 kHz, what a wayside detector needs.
         diagnostics_period_s: simulated time between diagnostics messages.
+        wall_clock_diagnostics: put ``steps_per_second`` and ``real_time_factor`` (wall-clock
+            measures) in the ``/diagnostics`` values. On for a live node (monitoring); off for a
+            bag that identical inputs reproduce byte for byte (``rail-dyn run``'s default).
     """
 
     def __init__(self, scenario: Scenario, *, namespace: str = "rail_dyn",
-                 output_rate_hz: float = 10_000.0, diagnostics_period_s: float = 0.01):
+                 output_rate_hz: float = 10_000.0, diagnostics_period_s: float = 0.01,
+                 wall_clock_diagnostics: bool = True):
         if not (output_rate_hz > 0 and math.isfinite(output_rate_hz)):
             raise ScenarioError(f"output_rate_hz: got {output_rate_hz!r}; allowed: > 0")
         if not (diagnostics_period_s > 0 and math.isfinite(diagnostics_period_s)):
@@ -99,6 +103,7 @@ class SimulatorService:
             raise ScenarioError(f"output_rate_hz: got {output_rate_hz:g}; allowed: <= 1/dt_s = "
                                 f"{1 / scenario.dt:,.0f} Hz (one sample a step at most)")
         self.scenario = scenario
+        self.wall_clock_diagnostics = bool(wall_clock_diagnostics)
         self.rail_sensors = [s for s in scenario.sensors if s.kind == "rail"]
         self.sleeper_sensors = [s for s in scenario.sensors if s.kind == "sleeper"]
         self.crib_sensors = [s for s in scenario.sensors if s.kind == "crib"]
@@ -167,14 +172,14 @@ class SimulatorService:
         stamp_ns = self.stamp_ns() if stamp_ns is None else stamp_ns
         steps = stamp_ns // self.dt_ns
         t = steps * self.sim.dt
+        values = {"sim_time_s": f"{t:.9f}", "dt_s": f"{self.sim.dt:.3e}", "steps": steps}
+        if self.wall_clock_diagnostics:
+            values.update(steps_per_second=f"{steps / wall:.1f}",
+                          real_time_factor=f"{t / wall:.4g}")
+        values["speed_kmh"] = f"{self.scenario.speed_kmh:g}"
         status = {"level": "ERROR" if error else "OK", "name": "rail_dyn: simulator",
                   "message": error or ("finished" if final else "stepping"),
-                  "hardware_id": self.scenario.name,
-                  "values": {"sim_time_s": f"{t:.9f}", "dt_s": f"{self.sim.dt:.3e}",
-                             "steps": steps,
-                             "steps_per_second": f"{steps / wall:.1f}",
-                             "real_time_factor": f"{t / wall:.4g}",
-                             "speed_kmh": f"{self.scenario.speed_kmh:g}"}}
+                  "hardware_id": self.scenario.name, "values": values}
         return (self.topics[DIAGNOSTICS],
                 serialize("diagnostic_msgs/msg/DiagnosticArray",
                           mk.diagnostic_array(stamp_ns, [status])))

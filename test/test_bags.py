@@ -258,26 +258,17 @@ def test_model_never_imports_ros_or_adapters():
 
 
 @pytest.mark.slow
-def test_example_bag_regenerates_message_for_message(tmp_path):
-    """bags/wayside_wheel_flat was made by `make example-bag`; the run is deterministic.
-    /diagnostics carries wall-clock rates, so there only stamps and sim-time fields compare."""
-    from msg_adapters.typestore import deserialize
+def test_example_bag_regenerates_byte_for_byte(tmp_path):
+    """bags/wayside_wheel_flat was made by `make example-bag` (the reference kernel); running
+    it again gives the same files, byte for byte (no clock time in them, issue 13)."""
     ref = ROOT / "bags" / "wayside_wheel_flat"
-    out = tmp_path / "again"
+    out = tmp_path / "wayside_wheel_flat"  # the same name: it is written into the files
     p = subprocess.run([sys.executable, "-m", "rail_dyn.cli", "run", "wayside_wheel_flat",
                         "--set", "integrator.kernel=reference", "--out", str(out)],
                        capture_output=True, text=True, cwd=ROOT, timeout=600)
     assert p.returncode == 0, p.stderr
-    a, b = list(read_bag(ref)), list(read_bag(out))
-    assert len(a) == len(b) > 10000
-    for x, y in zip(a, b):
-        assert (x.topic, x.log_time_ns) == (y.topic, y.log_time_ns)
-        if x.topic == "/diagnostics":
-            dx = deserialize("diagnostic_msgs/msg/DiagnosticArray", x.data)
-            dy = deserialize("diagnostic_msgs/msg/DiagnosticArray", y.data)
-            kx = {v.key: v.value for v in dx.status[0].values}
-            ky = {v.key: v.value for v in dy.status[0].values}
-            assert {k: kx[k] for k in ("sim_time_s", "dt_s", "steps")} == \
-                {k: ky[k] for k in ("sim_time_s", "dt_s", "steps")}
-        else:
-            assert x.data == y.data, x.topic
+    assert len(list(read_bag(ref))) > 10000
+    names = sorted(f.name for f in ref.iterdir())
+    assert names == sorted(f.name for f in out.iterdir())
+    for name in names:
+        assert (ref / name).read_bytes() == (out / name).read_bytes(), name

@@ -285,3 +285,81 @@ def test_recover_of_an_empty_or_foreign_file_is_one_line_and_leaves_it(tmp_path,
     p = _cli("recover", str(bag))
     assert p.returncode in (0, 2) and "Traceback" not in p.stderr, p.stderr  # 0: magic only
     assert f.read_bytes() == content or (bag / "bag_0.mcap.broken").read_bytes() == content
+
+
+def _state_history(scenario: str, pieces: int, shift: int) -> list:
+    """Hashes of the vehicle and modal state after each kernel call of the service's stepping
+    (blocks of 256 outputs), with ``shift`` arrays of junk allocated first so that the arrays
+    of this run lie elsewhere in memory."""
+    import hashlib
+    import numpy as np
+    junk = [np.empty(1 + 97 * k) for k in range(shift)]
+    sim = Simulation(load_scenario(scenario))
+    seen = []
+    check = sim._check_finite
+
+    def record_state():
+        check()
+        md = sim._md
+        seen.append(hashlib.sha1(b"".join(np.ascontiguousarray(a).tobytes() for a in (
+            sim.uv, sim.vv, md.er, md.ei, md.br, md.bi))).hexdigest())
+    sim._check_finite = record_state
+    every = 18
+    for _ in range(pieces):
+        sim.record(256 * every, every, ("sensors",))
+    del junk
+    return seen
+
+
+def test_the_block_kernel_does_not_depend_on_where_its_arrays_lie():
+    """Identical inputs, arrays at other addresses: the same numbers, bit for bit. (Before the
+    fix, 4 of 5 repeats in one process differed from the first after one kernel call.)"""
+    runs = [_state_history("wayside_wheel_flat", 2, shift) for shift in (0, 1, 3, 7, 12, 30)]
+    assert Simulation(load_scenario("wayside_wheel_flat")).kernel == "modal"
+    assert all(r == runs[0] for r in runs[1:]), [sum(a != b for a, b in zip(runs[0], r))
+                                                 for r in runs[1:]]
+
+
+@pytest.mark.slow
+def test_identical_runs_give_byte_identical_bags(tmp_path):
+    """`rail-dyn run` twice with numba's cache and once compiling its kernels afresh (the
+    compiled-in-process kernel gave other numbers than the cached one before the fix): the
+    bag directories are equal byte for byte, metadata.yaml included."""
+    import os
+    bags = []
+    for i, env in enumerate(({}, {}, {"NUMBA_CACHE_DIR": str(tmp_path / "fresh_cache")})):
+        out = tmp_path / f"run{i}" / "bag"
+        out.parent.mkdir()
+        p = subprocess.run([sys.executable, "-m", "rail_dyn.cli", "run", "wayside_wheel_flat",
+                            "--out", str(out)], capture_output=True, text=True, cwd=ROOT,
+                           timeout=900, env=dict(os.environ, **env))
+        assert p.returncode == 0, p.stderr
+        bags.append({f.name: f.read_bytes() for f in sorted(out.iterdir())})
+    assert sorted(bags[0]) == ["bag_0.mcap", "metadata.yaml"]
+    for other in bags[1:]:
+        assert other == bags[0]
+
+
+def test_a_foreign_bag_or_one_without_sensors_is_one_line_for_detect(tmp_path):
+    from msg_adapters import messages as mk
+    from msg_adapters.bag import BagError, BagWriter
+    from msg_adapters.qos import reliable
+    from msg_adapters.topics import Topic
+    from msg_adapters.typestore import serialize
+    from rail_dyn.errors import RailDynError
+    assert issubclass(BagError, RailDynError)  # one project base error (issue 13)
+    foreign = tmp_path / "foreign"
+    topic = Topic("/other/status", "diagnostic_msgs/msg/DiagnosticArray", reliable(10))
+    w = BagWriter(foreign)
+    w.open([topic])
+    for i in range(3):
+        w.write(topic, serialize(topic.type, mk.diagnostic_array(i * 1000, [])), i * 1000)
+    w.close()
+    p = _cli("detect", str(foreign))
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    assert "not a rail_dyn bag" in p.stderr and "/other/status" in p.stderr
+    plain = tmp_path / "plain"  # a rail_dyn bag of a scenario without wayside sensors
+    assert _cli("run", "paper_wheel_flat", "--set", "distance_m=0.02", "--out",
+                str(plain)).returncode == 0
+    p = _cli("detect", str(plain))
+    assert p.returncode == 2 and "Traceback" not in p.stderr and "no such sensors" in p.stderr

@@ -504,5 +504,4 @@ rosbag2_bagfile_information:
     message_count: 51391
   custom_data:
     writer: rail_dyn
-    written_at: '2026-12-15T21:37:48'
   ros_distro: jazzy
