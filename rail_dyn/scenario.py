@@ -32,6 +32,16 @@ __all__ = ["Scenario", "OutputParams", "Sensor", "load_scenario", "builtin_scena
 SCENARIO_DIR = Path(__file__).with_name("scenarios")
 DT0_S = 1e-5      # reference step at 54 km/h (paper section 3)
 V0_KMH = 54.0
+#: the longest time step, as a fraction of 1/omega_c (``Scenario.contact_step_limit_s``).
+#: The contact is explicit between the track and vehicle steps (paper Fig. 7), so it is only
+#: conditionally stable: measured (wayside and paper cases, 54-160 km/h, round wheels and the
+#: paper's flat) peaks within 0.2 % of the default dt's up to 0.75/omega_c, a few % off near
+#: 1/omega_c and growing without bound beyond it (1,130 kN on round wheels at 1e-4 s)
+DT_CONTACT_FRACTION = 0.75
+#: the longest wheel flat, m. Measured at 100 km/h: a 0.3 m flat still runs (peak 8.5 static
+#: loads), 0.35 m and longer diverge at the landing; 0.2 m leaves a margin and is three times
+#: the freight condemning limit (63.5 mm, wayside-detector notes)
+MAX_FLAT_LENGTH_M = 0.2
 
 
 def default_dt(speed_kmh: float) -> float:
@@ -93,8 +103,11 @@ class Scenario:
 
     @property
     def dt(self) -> float:
-        """Time step (s), rounded to a whole nanosecond so that time = step x dt is exact."""
-        dt = self.dt_s if self.dt_s is not None else default_dt(self.speed_kmh)
+        """Time step (s), rounded to a whole nanosecond so that time = step x dt is exact.
+        Default: the paper's rule, at most ``contact_step_limit_s`` (which it exceeds only
+        below about 9 km/h)."""
+        dt = (self.dt_s if self.dt_s is not None
+              else min(default_dt(self.speed_kmh), self.contact_step_limit_s()))
         return max(1, round(dt * 1e9)) * 1e-9
 
     @property
@@ -106,6 +119,16 @@ class Scenario:
 
     def rail_defects(self, rail: str) -> list:
         return [d for d in self.defects if not isinstance(d, WHEEL_DEFECTS) and d.rail == rail]
+
+    def contact_step_limit_s(self) -> float:
+        """The longest stable and accurate time step: ``DT_CONTACT_FRACTION / omega_c`` with
+        omega_c = sqrt(k_H / m_e), the contact's linearised Hertz stiffness at the static load
+        (k_H = 1.5 C_H^(2/3) P^(1/3)) against the mass of one rail element (rho A h, h = a
+        quarter of the sleeper spacing, the beam element the wheel loads)."""
+        P = self.vehicle.static_wheel_load()
+        k_h = 1.5 * self.contact.hertz_constant_n_per_m1_5 ** (2 / 3) * P ** (1 / 3)
+        m_e = self.track.rail.mass_per_length * self.track.sleeper.spacing_m / 4
+        return DT_CONTACT_FRACTION / math.sqrt(k_h / m_e)
 
     def contact_half_window(self) -> float:
         if self.contact.half_window_m is not None:
@@ -133,6 +156,15 @@ class Scenario:
         if self.contact_half_window() >= sp:
             raise ScenarioError(f"contact.half_window_m: got {self.contact_half_window()}; "
                                 f"allowed: < sleeper spacing ({sp} m)")
+        limit = self.contact_step_limit_s()
+        if self.dt > limit:
+            raise ScenarioError(
+                f"dt_s: got {self.dt:.3g}; allowed: <= {limit:.3g} s for this track and load. "
+                f"The wheel/rail contact is explicit between steps: beyond "
+                f"{DT_CONTACT_FRACTION:g}/omega_c (omega_c = sqrt(Hertz stiffness / rail element "
+                f"mass) = {DT_CONTACT_FRACTION / limit:.4g} rad/s) the forces are wrong and then "
+                f"grow without bound; null gives the paper's rule (here "
+                f"{min(default_dt(self.speed_kmh), limit):.3g} s)")
         lo = self.vehicle_start_m - self.vehicle.truck_wheelbase_m - 1.0
         hi = self.vehicle_start_m + self.distance_m + 1.0
         for i, d in enumerate(self.defects):
@@ -149,6 +181,11 @@ class Scenario:
                 raise ScenarioError(f"{where}.length_m: got {d.length_m}; allowed: < "
                                     f"{min(R, 2 * self.contact_half_window() - 0.01):g} m (wheel "
                                     f"radius; contact window, contact.half_window_m)")
+            if d.type == "wheel_flat" and d.length_m > MAX_FLAT_LENGTH_M:
+                raise ScenarioError(f"{where}.length_m: got {d.length_m}; allowed: <= "
+                                    f"{MAX_FLAT_LENGTH_M:g} m (the model diverges at the landing "
+                                    f"of flats from 0.35 m; freight wheels are condemned at "
+                                    f"63.5 mm)")
             if getattr(d, "depth_m", 0) >= 0.1 * R and d.type == "wheel_shelling":
                 raise ScenarioError(f"{where}.depth_m: got {d.depth_m}; allowed: < {0.1 * R:g} m")
             if hasattr(d, "extent"):

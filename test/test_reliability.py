@@ -14,12 +14,15 @@ from rail_dyn.errors import SimulationDiverged
 from rail_dyn.simulation import DIVERGED_FORCE_RATIO
 
 ROOT = Path(__file__).resolve().parents[1]
-#: a 0.4 m flat (validation accepts it) hit early: the sub-spring contact cannot follow it and
-#: the forces grow without bound (2e299 kN in the issue's run)
+#: a 0.4 m flat hit early: the sub-spring contact cannot follow it and the forces grow without
+#: bound (2e299 kN in the issue's run). Validation refuses it now (over 0.2 m); the guard tests
+#: lift that bound to reach the guard behind it
 BLOW_UP = {"defects.0.length_m": 0.4, "defects.0.first_contact_m": 0.05, "distance_m": 0.5}
 
 
-def test_simulation_stops_with_the_step_time_and_likely_cause():
+def test_simulation_stops_with_the_step_time_and_likely_cause(monkeypatch):
+    import rail_dyn.scenario
+    monkeypatch.setattr(rail_dyn.scenario, "MAX_FLAT_LENGTH_M", 1.0)  # past validation
     sim = Simulation(load_scenario("paper_wheel_flat", BLOW_UP))
     with pytest.raises(SimulationDiverged) as info:
         sim.run()
@@ -31,7 +34,10 @@ def test_simulation_stops_with_the_step_time_and_likely_cause():
 def test_rail_dyn_run_exits_3_with_one_line_and_a_complete_bag_of_good_samples(tmp_path):
     out = tmp_path / "bag"
     sets = [a for k, v in BLOW_UP.items() for a in ("--set", f"{k}={v}")]
-    p = subprocess.run([sys.executable, "-m", "rail_dyn.cli", "run", "paper_wheel_flat", *sets,
+    # validation now refuses this flat: lift its bound, as a case it misses would
+    code = ("import sys, rail_dyn.scenario as s; s.MAX_FLAT_LENGTH_M = 1.0; "
+            "from rail_dyn.cli import main; sys.exit(main(sys.argv[1:]))")
+    p = subprocess.run([sys.executable, "-c", code, "run", "paper_wheel_flat", *sets,
                         "--out", str(out)], capture_output=True, text=True, cwd=ROOT,
                        timeout=600)
     assert p.returncode == 3, p.stderr
@@ -363,3 +369,33 @@ def test_a_foreign_bag_or_one_without_sensors_is_one_line_for_detect(tmp_path):
                 str(plain)).returncode == 0
     p = _cli("detect", str(plain))
     assert p.returncode == 2 and "Traceback" not in p.stderr and "no such sensors" in p.stderr
+
+
+def test_a_step_beyond_the_contact_bound_is_refused_before_any_work():
+    """dt_s = 1e-4 (the schema's old maximum) gave 1,130 kN on round wheels: refused now,
+    naming the bound; the bound itself gives the default step's peaks (measured 0.2 %)."""
+    from rail_dyn.errors import ScenarioError
+    from rail_dyn.scenario import default_dt
+    sc = load_scenario("wayside_wheel_flat")
+    limit = sc.contact_step_limit_s()
+    assert 4e-5 < limit < 8e-5 and sc.dt == default_dt(100.0)
+    with pytest.raises(ScenarioError, match=r"dt_s: got 0.0001; allowed: <= 6.01e-05"):
+        load_scenario("wayside_wheel_flat", {"dt_s": 1e-4})
+    p = _cli("run", "paper_steady_state", "--set", "dt_s=1e-4", "--out", "/nonexistent/x")
+    assert p.returncode == 2 and p.stderr.count("\n") == 1 and "dt_s" in p.stderr
+    slow = load_scenario("paper_steady_state", {"speed_kmh": 5})
+    assert slow.dt == pytest.approx(limit, abs=1e-9)  # the paper's rule capped
+    peaks = []
+    for dt in (None, 0.999 * limit):
+        sim = Simulation(load_scenario("paper_steady_state", {"dt_s": dt, "distance_m": 1.0,
+                                                              "speed_kmh": 100}))
+        sim.run()
+        peaks.append(max(sim.peak_force))
+    assert abs(peaks[1] / peaks[0] - 1) < 0.005, peaks
+
+
+def test_a_flat_beyond_the_model_is_refused():
+    from rail_dyn.errors import ScenarioError
+    with pytest.raises(ScenarioError, match=r"defects\[0\].length_m: got 0.4; allowed: <= 0.2"):
+        load_scenario("paper_wheel_flat", {"defects.0.length_m": 0.4})
+    load_scenario("paper_wheel_flat", {"defects.0.length_m": 0.2})
