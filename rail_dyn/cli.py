@@ -7,6 +7,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -70,8 +71,17 @@ def cmd_simulate(args) -> int:
           f"{sc.track.mode}), half bandwidth {sim._track_int.bandwidth}")
     t0 = time.monotonic()
     progress = Progress("  stepping", sys.stderr.isatty() or args.progress)
-    r = sim.run(progress=progress)
-    wall = time.monotonic() - t0
+    # the outputs on disk as they come (memory stays flat however long the travel), in a
+    # scratch directory beside the npz (or the system's temporary one) removed at the end
+    scratch = tempfile.TemporaryDirectory(
+        prefix=".rail_dyn_outputs_", dir=Path(args.npz).resolve().parent if args.npz else None)
+    with scratch as store:
+        r = sim.run(progress=progress, store=store)
+        _simulate_report(args, sim, r, time.monotonic() - t0)
+    return 0
+
+
+def _simulate_report(args, sim, r, wall: float) -> None:
     p0 = sim.system.static_load
     print(f"  {sim.step_index} steps in {wall:.1f} s ({sim.step_index / wall:,.0f} steps/s, "
           f"real-time factor {sim.t / wall:.3g}); static wheel load {p0 / 1e3:.1f} kN")
@@ -87,7 +97,6 @@ def cmd_simulate(args) -> int:
     if args.npz:
         r.save_npz(args.npz)
         print(f"  wrote {args.npz}")
-    return 0
 
 
 def cmd_run(args) -> int:

@@ -74,4 +74,7 @@ class Result:
         return out
 
     def save_npz(self, path: str | Path) -> None:
-        np.savez_compressed(path, **self._data)
+        """All outputs into one compressed ``.npz`` (``np.load`` reads it), streamed from
+        their files where the run stored them on disk (``Simulation.run(store=...)``)."""
+        from .npy_store import write_npz
+        write_npz(path, self._data)

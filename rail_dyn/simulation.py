@@ -11,6 +11,7 @@ separately with their own Newmark integrators. :class:`Simulation` exposes a ste
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Callable, Iterator, Optional
 
 import numpy as np
@@ -536,27 +537,38 @@ class Simulation:
 
     def run(self, distance: Optional[float] = None, duration: Optional[float] = None,
             every: Optional[int] = None,
-            progress: Optional[Callable[[float], None]] = None) -> Result:
+            progress: Optional[Callable[[float], None]] = None,
+            store: Optional[str | Path] = None) -> Result:
         """Run and collect every output sample into a :class:`Result`; ``progress(fraction)``
-        is called about 100 times."""
+        is called about 100 times. With ``store`` (a directory) the outputs go to ``.npy``
+        files there as they come and the Result holds read-only memory maps of them: memory
+        stays at one block whatever the travel (``rail-dyn simulate``)."""
         n = self._steps_for(distance, duration)
         every = every or self.output_every()
         total = 1 + n // every + (1 if n % every else 0)  # the start, each interval, the end
         first = as_block(self.sample())
-        # the arrays at their final size, filled block by block (no second copy at the end)
-        data = {k: np.empty((total,) + v.shape[1:], dtype=v.dtype) for k, v in first.items()}
-        for k, v in first.items():
-            data[k][0] = v[0]
+        if store is not None:
+            from .npy_store import NpyStore
+            sink = NpyStore(store, first, total)
+        else:  # the arrays at their final size, filled block by block (no second copy)
+            data = {k: np.empty((total,) + v.shape[1:], dtype=v.dtype) for k, v in first.items()}
+            for k, v in first.items():
+                data[k][0] = v[0]
         got = 1
         for block in self._pieces(n, every, max(256, min(4096, total // 100))):
             S = block["t"].size
-            for k in data:
-                data[k][got:got + S] = block[k]
+            if store is not None:
+                sink.append(block)
+            else:
+                for k in data:
+                    data[k][got:got + S] = block[k]
             got += S
             if progress is not None and got < total:
                 progress(got / total)
         if got != total:
             raise RuntimeError(f"run: {got} samples recorded, {total} expected")
+        if store is not None:
+            data = sink.arrays()
         if progress is not None:
             progress(1.0)
         return Result.from_arrays(data, self, peak=self.peak_force.copy(),

@@ -111,3 +111,22 @@ def test_asymmetric_rail_defect_loads_the_right_wheels():
     r = Simulation(sc).run(every=2)
     dev = np.abs(r.contact_force - r.meta["static_wheel_load_n"]).max(0)
     assert np.argmax(dev) == 1 and dev[1] > 2 * dev[0]
+
+
+def test_run_with_a_store_gives_the_same_outputs_from_disk(tmp_path):
+    """run(store=dir): outputs written to .npy files as they come (rail-dyn simulate's bounded
+    memory), the same numbers as in memory; its npz reads back equal with np.load."""
+    import numpy as np
+    from rail_dyn import Simulation, load_scenario
+    sc = load_scenario("paper_wheel_flat", {"distance_m": 0.05})
+    mem = Simulation(sc).run()
+    disk = Simulation(sc).run(store=tmp_path / "store")
+    assert mem.names == disk.names and len(mem.names) > 10
+    for k in mem.names:
+        assert isinstance(disk[k], np.memmap), k
+        np.testing.assert_array_equal(mem[k], disk[k], err_msg=k)
+    disk.save_npz(tmp_path / "out")  # .npz appended, as np.savez does
+    with np.load(tmp_path / "out.npz") as z:
+        assert sorted(z.files) == mem.names
+        for k in mem.names:
+            np.testing.assert_array_equal(z[k], mem[k], err_msg=k)
