@@ -399,3 +399,48 @@ def test_a_flat_beyond_the_model_is_refused():
     with pytest.raises(ScenarioError, match=r"defects\[0\].length_m: got 0.4; allowed: <= 0.2"):
         load_scenario("paper_wheel_flat", {"defects.0.length_m": 0.4})
     load_scenario("paper_wheel_flat", {"defects.0.length_m": 0.2})
+
+
+@pytest.mark.parametrize("stage", ["fsync", "link", "replace", "write_metadata"])
+def test_recover_killed_at_each_stage_loses_nothing_and_reruns(tmp_path, monkeypatch, stage):
+    """recover stopped (as by a kill) after writing the new file, before the backup link,
+    before the swap, before metadata.yaml: the original bytes are kept (as the bag's file or
+    its backup) and a rerun gives the whole recovered bag."""
+    import msg_adapters.bag as bagmod
+    bag, damaged, _ = _damaged_copy(tmp_path, 3)
+    clean = bagmod.recover(_damaged_copy(tmp_path / "ref", 3)[0]).kept
+
+    def killed(*a, **k):
+        raise KeyboardInterrupt
+    target = bagmod if stage == "write_metadata" else bagmod.os
+    monkeypatch.setattr(target, stage, killed)
+    with pytest.raises(KeyboardInterrupt):
+        bagmod.recover(bag)
+    monkeypatch.undo()
+    originals = [p for p in bag.iterdir() if p.read_bytes() == damaged]
+    assert originals, sorted(p.name for p in bag.iterdir())  # never lost
+    rep = bagmod.recover(bag)
+    assert rep.kept == clean == sum(1 for _ in read_bag(bag)) > 40_000
+    assert any(p.read_bytes() == damaged for p in bag.iterdir())
+
+
+@pytest.mark.slow
+def test_recover_sigkilled_at_several_moments_reruns(tmp_path):
+    """A real SIGKILL of `rail-dyn recover` at several moments: the rerun completes the bag
+    with every intact message and the original's bytes are still there."""
+    import signal
+    import time
+
+    from msg_adapters.bag import recover
+    clean = recover(_damaged_copy(tmp_path / "ref", 3)[0]).kept
+    for i, delay in enumerate((0.8, 1.1, 1.4, 1.7, 2.0)):  # the run takes about 2 s
+        bag, damaged, _ = _damaged_copy(tmp_path / f"k{i}", 3)
+        p = subprocess.Popen([sys.executable, "-m", "rail_dyn.cli", "recover", str(bag)],
+                             cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        time.sleep(delay)
+        p.send_signal(signal.SIGKILL)
+        p.wait(timeout=30)
+        assert any(q.read_bytes() == damaged for q in bag.iterdir()), delay
+        again = _cli("recover", str(bag))
+        assert again.returncode in (0, 1), again.stderr
+        assert sum(1 for _ in read_bag(bag)) == clean, delay
