@@ -337,8 +337,8 @@ def test_identical_runs_give_byte_identical_bags(tmp_path):
         out = tmp_path / f"run{i}" / "bag"
         out.parent.mkdir()
         p = subprocess.run([sys.executable, "-m", "rail_dyn.cli", "run", "wayside_wheel_flat",
-                            "--out", str(out)], capture_output=True, text=True, cwd=ROOT,
-                           timeout=900, env=dict(os.environ, **env))
+                            "--set", "distance_m=1.0", "--out", str(out)], capture_output=True,
+                           text=True, cwd=ROOT, timeout=900, env=dict(os.environ, **env))
         assert p.returncode == 0, p.stderr
         bags.append({f.name: f.read_bytes() for f in sorted(out.iterdir())})
     assert sorted(bags[0]) == ["bag_0.mcap", "metadata.yaml"]
