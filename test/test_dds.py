@@ -117,12 +117,15 @@ def _detector(idle="3"):
                             stderr=subprocess.PIPE, text=True, env=_env(), cwd=ROOT)
 
 
-def _wait_line(p, text, timeout=60):
+def _wait_line(p, text, timeout=60, stream="stdout"):
     t0 = time.time()
+    f = getattr(p, stream)
     while time.time() - t0 < timeout:
-        line = p.stdout.readline()
+        line = f.readline()
         if text in line:
             return
+        if not line and p.poll() is not None:
+            break
     raise AssertionError(f"no {text!r} from {p.args}")
 
 
@@ -135,7 +138,8 @@ def test_every_sample_arrives_and_live_detector_equals_offline(tmp_path):
                                 env=_env(), cwd=ROOT)
     _wait_line(listener, "ready")
     det = _detector()
-    time.sleep(2.0)  # both subscribers discovered before the first sample
+    _wait_line(det, "listening on DDS", stream="stderr")  # its readers exist (slow start-up)
+    time.sleep(1.5)  # both subscribers discovered before the first sample
     bag = tmp_path / "bag"
     sim = _sim(bag)
     out, err = sim.communicate(timeout=300)

@@ -165,14 +165,29 @@ def test_wayside_in_another_namespace_every_sample_and_live_equals_offline(tmp_p
         assert h == type_hash(types[topic]), topic
 
 
+def _wait_sim_time(bag, t_s: float, timeout: float) -> None:
+    """Until the bag being recorded holds a message stamped at or after ``t_s`` (its whole
+    chunks, read as after a crash)."""
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout:
+        try:
+            last = max((m.log_time_ns for m in read_bag(bag, complete=False)), default=0)
+        except Exception:  # the file not there yet, or no whole chunk
+            last = 0
+        if last >= t_s * 1e9:
+            return
+        time.sleep(0.2)
+    raise AssertionError(f"the simulator's bag did not reach {t_s} s of simulated time")
+
+
 @pytest.mark.slow
 def test_simulator_first_then_detectors_joining_before_and_during_the_passage(tmp_path):
-    """Simulator first (paced: 0.005 of real time, the first wheel reaches the zone ~4 s
-    into the run). A detector started at once gets the whole run (the simulator waits for
-    the subscribers in the graph to match before its first sample); one started once it
-    publishes joined late but before the first wheel reached the zone: the same report, and
-    it says it joined late; one started inside the passage says so and reports no partial
-    wheel."""
+    """Simulator first (paced: 0.005 of real time; a wheel first loads a crib at 0.023 s of
+    simulated time, 4.6 s into the run). A detector started at once gets the whole run (the
+    simulator waits for the subscribers in the graph to match before its first sample); one
+    started once it publishes joined late but before the first wheel reached the zone: the
+    same report, and it says it joined late; one started inside the passage says so and
+    reports no partial wheel."""
     bag = tmp_path / "bag"
     sim = simulator("/rail_dyn", "scenario:=wayside_wheel_flat", f"record_bag:={bag}",
                     "pace:=0.005")
@@ -185,7 +200,10 @@ def test_simulator_first_then_detectors_joining_before_and_during_the_passage(tm
     early = detector("/rail_dyn", "-r", "__node:=det_early", "-r",
                      "wayside/impacts:=wayside/impacts_early")
     el = Lines(early)
-    time.sleep(9.0)  # the first wheel is in the zone from ~4 s: inside the passage
+    # inside the passage (the leading axle over the cribs from 0.023 s): started once the
+    # simulator's own bag reaches 0.035 s, not after a wall-clock sleep, so that a slow
+    # machine does not shift it; it then joins at 0.04-0.06 s with a 1.5-3.5 s start-up
+    _wait_sim_time(bag, 0.035, timeout=120)
     mid = detector("/rail_dyn", "-r", "__node:=det_mid", "-r",
                    "wayside/impacts:=wayside/impacts_mid")
     ml = Lines(mid)

@@ -34,62 +34,60 @@ from numba import njit
 from .common import first_element, record_forces, record_modal, record_row, vehicle_step
 from .modal import _contacts, _residual, _wheel_rows
 
-# The loops over the modes that store (_zeta, _zeta_rows, _end_part) are compiled without
-# fastmath, the sums over the modes (in _start_part) with it but in a loop that only reads.
+# The loops over the modes that store (_start_part, _end_part) are compiled without fastmath.
 # LLVM vectorises a storing loop behind a run-time check that its arrays do not overlap and
 # keeps a scalar copy for when they might; under fastmath (reassociation, fused multiply-add)
 # the two copies round differently, so the results hung on where the arrays happened to lie in
 # memory (measured: bags of two identical runs differed from a few thousand steps on, and a
 # kernel compiled in the process gave other numbers than the same kernel from numba's cache;
-# issue 13). A loop that only reads needs no such check. _push12 kept fastmath: repeatable
-# with it (measured), and it is the inner loop of the block's convolution.
+# issue 13). Without fastmath _start_part's sums are not vectorised: 5 % on the block kernel's
+# time a step (measured), where splitting them into a read-only loop cost 19 %. _push12 kept
+# fastmath: repeatable with it (measured), and it is the inner loop of the convolution.
 
 
 @njit(cache=True, fastmath=False)
-def _zeta(k0, k1, er, ei, br, bi, lam_r, lam_i, mu_r, mu_i, pred_r, pred_i, predb_r, predb_i,
-          zr, zi, c0r, c0i):
-    """zeta = lam eta + mu b and c_0 = pred eta + pred_b b over the modes [k0, k1)."""
+def _start_part(k0, k1, er, ei, br, bi, lam_r, lam_i, mu_r, mu_i, pred_r, pred_i, predb_r,
+                predb_i, Pr, Pi, brow, zr, zi, c0r, c0i, Zt, y1):
+    """zeta = lam eta + mu b (kept in zr, zi); y1 = Re(P c_0); Zt = [Re(P zeta), -Im(P zeta)]
+    over the part's modes [k0, k1), rows ``brow`` (six rows a pass)."""
+    mp = k1 - k0
     for k in range(k0, k1):
         xr, xi, yr, yi = er[k], ei[k], br[k], bi[k]
         zr[k] = lam_r[k] * xr - lam_i[k] * xi + mu_r[k] * yr - mu_i[k] * yi
         zi[k] = lam_r[k] * xi + lam_i[k] * xr + mu_r[k] * yi + mu_i[k] * yr
         c0r[k] = pred_r[k] * xr - pred_i[k] * xi + predb_r[k] * yr - predb_i[k] * yi
         c0i[k] = pred_r[k] * xi + pred_i[k] * xr + predb_r[k] * yi + predb_i[k] * yr
-
-
-@njit(cache=True, fastmath=False)
-def _zeta_rows(k0, k1, zr, zi, Pr, Pi, brow, g, Zt):
-    """Zt[g + j] = [Re(P zeta), -Im(P zeta)] at rows brow[g + j], j < 6, modes [k0, k1)."""
-    mp = k1 - k0
-    for j in range(6):
-        q = brow[g + j]
-        for k in range(k0, k1):
-            kk = k - k0
-            pr, pi, xr, xi = Pr[q, k], Pi[q, k], zr[k], zi[k]
-            Zt[g + j, kk] = pr * xr - pi * xi
-            Zt[g + j, mp + kk] = -(pr * xi + pi * xr)
-
-
-@njit(cache=True, fastmath=True)
-def _start_part(k0, k1, er, ei, br, bi, lam_r, lam_i, mu_r, mu_i, pred_r, pred_i, predb_r,
-                predb_i, Pr, Pi, brow, zr, zi, c0r, c0i, Zt, y1):
-    """zeta = lam eta + mu b (kept in zr, zi); y1 = Re(P c_0); Zt = [Re(P zeta), -Im(P zeta)]
-    over the part's modes [k0, k1), rows ``brow`` (six rows a pass)."""
-    _zeta(k0, k1, er, ei, br, bi, lam_r, lam_i, mu_r, mu_i, pred_r, pred_i, predb_r, predb_i,
-          zr, zi, c0r, c0i)
     for g in range(0, brow.shape[0], 6):
         q0, q1, q2, q3, q4, q5 = brow[g], brow[g + 1], brow[g + 2], brow[g + 3], \
             brow[g + 4], brow[g + 5]
         a0 = a1 = a2 = a3 = a4 = a5 = 0.0
         for k in range(k0, k1):
-            cr, ci = c0r[k], c0i[k]
-            a0 += Pr[q0, k] * cr - Pi[q0, k] * ci
-            a1 += Pr[q1, k] * cr - Pi[q1, k] * ci
-            a2 += Pr[q2, k] * cr - Pi[q2, k] * ci
-            a3 += Pr[q3, k] * cr - Pi[q3, k] * ci
-            a4 += Pr[q4, k] * cr - Pi[q4, k] * ci
-            a5 += Pr[q5, k] * cr - Pi[q5, k] * ci
-        _zeta_rows(k0, k1, zr, zi, Pr, Pi, brow, g, Zt)
+            kk = k - k0
+            cr, ci, xr, xi = c0r[k], c0i[k], zr[k], zi[k]
+            pr, pi = Pr[q0, k], Pi[q0, k]
+            a0 += pr * cr - pi * ci
+            Zt[g, kk] = pr * xr - pi * xi
+            Zt[g, mp + kk] = -(pr * xi + pi * xr)
+            pr, pi = Pr[q1, k], Pi[q1, k]
+            a1 += pr * cr - pi * ci
+            Zt[g + 1, kk] = pr * xr - pi * xi
+            Zt[g + 1, mp + kk] = -(pr * xi + pi * xr)
+            pr, pi = Pr[q2, k], Pi[q2, k]
+            a2 += pr * cr - pi * ci
+            Zt[g + 2, kk] = pr * xr - pi * xi
+            Zt[g + 2, mp + kk] = -(pr * xi + pi * xr)
+            pr, pi = Pr[q3, k], Pi[q3, k]
+            a3 += pr * cr - pi * ci
+            Zt[g + 3, kk] = pr * xr - pi * xi
+            Zt[g + 3, mp + kk] = -(pr * xi + pi * xr)
+            pr, pi = Pr[q4, k], Pi[q4, k]
+            a4 += pr * cr - pi * ci
+            Zt[g + 4, kk] = pr * xr - pi * xi
+            Zt[g + 4, mp + kk] = -(pr * xi + pi * xr)
+            pr, pi = Pr[q5, k], Pi[q5, k]
+            a5 += pr * cr - pi * ci
+            Zt[g + 5, kk] = pr * xr - pi * xi
+            Zt[g + 5, mp + kk] = -(pr * xi + pi * xr)
         y1[g], y1[g + 1], y1[g + 2], y1[g + 3], y1[g + 4], y1[g + 5] = a0, a1, a2, a3, a4, a5
 
 
