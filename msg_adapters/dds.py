@@ -127,6 +127,20 @@ class DdsNode:
         self._announce()
         return r
 
+    def close(self, extra=()) -> None:
+        """Delete the readers (``extra`` too: readers made on ``dp`` directly), the writers
+        and the participant now, readers first: dds_delete returns once a reader's listener
+        calls are over, so no Cyclone thread calls into an interpreter that is shutting down
+        (a process that left it to the finaliser died with SIGSEGV at exit, report printed)."""
+        for e in [*extra, *self.readers.values(), *self.writers.values(), self._info,
+                  *self._topics.values(), self.dp]:
+            if getattr(e, "_ref", None) in e._entities:
+                del e._entities[e._ref]
+                e._delete(e._ref)
+        self.readers.clear()
+        self.writers.clear()
+        self._topics.clear()
+
     def _announce(self) -> None:
         info = {"gid": _gid(self.dp.guid),
                 "node_entities_info_seq": [{

@@ -155,13 +155,21 @@ def cmd_detect(args) -> int:
     from .schema import build
     from .wayside_replay import replay, score
     params = build(DetectorParams, parse_sets(args.set), "detector")
+    interrupted = False
     if args.live:
         from .wayside_live import LiveDetector
         live = LiveDetector(args.namespace, params,
                             say=lambda m: print(f"  {m}", file=sys.stderr, flush=True))
         print(f"listening on DDS for {args.namespace}/wayside/cribs ...", file=sys.stderr,
               flush=True)
-        rows = score_free(live.run(idle_timeout=args.idle_timeout))
+        try:
+            passages = live.run(idle_timeout=args.idle_timeout)
+        except KeyboardInterrupt:  # Ctrl-C: the report of what arrived, then exit 130
+            interrupted = True
+            passages = live.report()
+        finally:
+            live.close()
+        rows = score_free(passages)
         source = "live DDS"
         ncribs = len(live.detector.names) if live.detector else 0
     else:
@@ -173,9 +181,10 @@ def cmd_detect(args) -> int:
         except (ValueError, KeyError):
             rows = score_free(passages)
         source, ncribs = args.bag, len(det.names)
+    status = 130 if interrupted else 0
     if args.json:
         print(json.dumps({"source": str(source), "passages": rows}, indent=2))
-        return 0
+        return status
     print(f"{source}: {len(rows)} wheel passages over {ncribs} crib circuits")
     print(f"  {'wheel':7s} {'side':5s} {'level':5s} {'peak kN':>8s} {'nominal':>8s} "
           f"{'ratio':>6s} {'km/h':>6s} {'true peak':>10s} {'error':>7s}")
@@ -194,7 +203,7 @@ def cmd_detect(args) -> int:
         p = plot_wayside(np.array(det._t), np.array(det._load), det.names, passages, tt,
                          truth, out / "wayside_detector.png", params.warn_n)
         print(f"  wrote {p}")
-    return 0
+    return status
 
 
 def score_free(passages) -> list[dict]:
@@ -327,7 +336,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--live", action="store_true", help="listen on live DDS topics instead")
     s.add_argument("--namespace", default="rail_dyn", help="simulator namespace (--live)")
     s.add_argument("--idle-timeout", type=float, default=10.0,
-                   help="--live: stop after this many seconds without data (default 10)")
+                   help="--live: with no simulator left, stop after this many seconds without "
+                        "data (default 10); a simulator still matched is waited for, and "
+                        "its end-of-run status ends the listening after 1 s of quiet")
     s.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="detector parameter (warn_n, error_n, ratio_warn, presence_n, ...)")
     s.add_argument("--json", action="store_true", help="JSON report")

@@ -199,6 +199,9 @@ class SimulatorService:
             s.open(list(self.topics.values()))
         n_total = int(round((distance or self.scenario.distance_m) / self.scenario.speed
                             / sim.dt))
+        # compiled before the clock starts (DDS discovery goes on meanwhile): the first
+        # sample is then not followed by a compile's pause, and a paced run keeps its pace
+        sim.warm_up(self.every, ("sensors",))
         self._t0 = t0 = time.monotonic()
         count = 0
         k = 0

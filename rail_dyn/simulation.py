@@ -126,6 +126,16 @@ class Simulation:
         else:
             self._step_reference(n)
 
+    def warm_up(self, every: int = 1, groups=GROUPS) -> None:
+        """Compile the stepping kernels this simulation will call, on a throwaway copy of it
+        (its state and results are untouched). numba compiles a kernel on its first call,
+        ~30 s on a machine without its cache, <1 s from the cache: a live run calls this
+        before its clock starts, so its samples do not stall after the first one."""
+        if self.kernel == "reference":
+            return
+        import copy
+        copy.deepcopy(self).record(2 * every, every, groups)
+
     def record(self, n: int, every: int = 1, groups=GROUPS) -> dict:
         """Advance ``n`` steps; return the outputs at steps ``step_index + every``, ``+ 2
         every``, ... (those within the n steps) as arrays with a leading sample axis: the

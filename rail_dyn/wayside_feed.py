@@ -11,9 +11,14 @@ delivered a later stamp (each topic is reliable and in order, so s will not come
 or the subscription matched late). ``finish`` releases the rest (end of the run, publisher
 lost). The delay is bounded by the lag between topics, not by a timer.
 
-Joining late. A feed whose first crib sample is not the run's first (stamp > 0) says so; if
-the zone is loaded at that first sample, samples are skipped until the zone has been quiet
-for ``merge_gap_s``, so only wheels seen whole are reported (numbered from the first seen).
+Joining late. A feed whose first crib sample is not the run's first (stamp > 0) says so and
+reports only wheels seen whole (numbered from the first seen). A quiet zone at the join does
+not tell: a wheel may be between two cribs (quiet for 1-3 ms in ``wayside_wheel_flat``). So
+the samples are held until the zone has been quiet for ``merge_gap_s`` (no passage under way)
+or, quiet since the join, it is loaded on its entry cribs only (a wheel arriving: the lowest
+crib index on its rail; trains run towards increasing chainage, as the simulator's do); any
+other load after a join means a passage under way: samples are skipped until the zone has
+been quiet for ``merge_gap_s``.
 """
 
 from __future__ import annotations
@@ -62,10 +67,20 @@ class CribFeed:
         self.passages: list[WheelPassage] = []
         self._waiting_quiet = False
         self._quiet_since: Optional[float] = None
+        self._held: list = []       # quiet samples after a late join, not yet known to be fed
+        self._entry: Optional[np.ndarray] = None  # the cribs a wheel enters the zone by
 
     @property
     def joined_late(self) -> bool:
         return self.first_stamp is not None and self.first_stamp > 0
+
+    def complete(self, final_stamp_ns: Optional[int]) -> bool:
+        """Whether a run whose end-of-run status is stamped ``final_stamp_ns`` (its last
+        sample) has wholly arrived: its last crib sample has come and none waits for an
+        accelerometer. The end-of-run message can overtake the data of other topics (DDS
+        orders samples per topic only), so its arrival alone does not end a run."""
+        return (final_stamp_ns is not None and self.last_stamp is not None
+                and self.last_stamp >= final_stamp_ns and not self.pending)
 
     # ---- input
     def on_cribs(self, stamp_ns: int, names: Sequence[str], load: Sequence[float]
@@ -98,6 +113,11 @@ class CribFeed:
         if self.detector is None:
             return []
         out = self._drain(final=True)
+        if self._waiting_quiet and not self.skipped:  # quiet to the end: nothing under way
+            for held in self._held:
+                out += self._fed(*held)
+            self._held.clear()
+            self._waiting_quiet = False
         if not self._waiting_quiet:
             out += self._record(self.detector.flush())
         return out
@@ -150,21 +170,44 @@ class CribFeed:
             out += self._feed(s, load, acc)
         return out
 
+    def _entry_cribs(self) -> np.ndarray:
+        if self._entry is None:
+            x = np.asarray(self.detector.chainage)
+            left = np.array([n.endswith("left") for n in self.names])
+            self._entry = np.zeros(len(self.names), dtype=bool)
+            for side in (left, ~left):
+                if side.any():
+                    self._entry |= side & (x == x[side].min())
+        return self._entry
+
     def _feed(self, s: int, load: np.ndarray, acc: np.ndarray) -> list[WheelPassage]:
         t = seconds(s)
-        if self._waiting_quiet:  # joined inside a passage: wait for a quiet zone
-            loaded = bool(np.nan_to_num(load, nan=0.0).max(initial=0.0) > self.params.presence_n)
-            if loaded:
-                self._quiet_since = None
-                self.skipped += 1
-                return []
-            self._quiet_since = t if self._quiet_since is None else self._quiet_since
-            if t - self._quiet_since < self.params.merge_gap_s and self.skipped:
-                self.skipped += 1
-                return []
+        if self._waiting_quiet:  # joined late: only wheels seen whole (module docstring)
+            on = np.nan_to_num(load, nan=0.0) > self.params.presence_n
+            if on.any():
+                # a wheel arriving: its rising edge seen (quiet before), on entry cribs only
+                arriving = self._quiet_since is not None and not self.skipped
+                if not (arriving and (on <= self._entry_cribs()).all()):
+                    self.skipped += 1 + len(self._held)  # a passage under way
+                    self._held.clear()
+                    self._quiet_since = None
+                    return []
+            else:
+                self._quiet_since = t if self._quiet_since is None else self._quiet_since
+                if t - self._quiet_since < self.params.merge_gap_s:
+                    self._held.append((t, load, acc))
+                    return []
             self._waiting_quiet = False
             if self.skipped:
                 self.say(f"skipped {self.skipped} crib samples of a passage already under way")
+            out = []
+            for held in self._held:
+                out += self._fed(*held)
+            self._held.clear()
+            return out + self._fed(t, load, acc)
+        return self._fed(t, load, acc)
+
+    def _fed(self, t: float, load: np.ndarray, acc: np.ndarray) -> list[WheelPassage]:
         self.samples += 1
         return self._record(self.detector.feed(t, load, acc))
 

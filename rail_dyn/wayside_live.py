@@ -32,9 +32,16 @@ def _ns(stamp) -> int:
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
-def _valid(samples):
-    """Data samples only: a writer leaving delivers an InvalidSample (instance state)."""
-    return [m for m in samples if not isinstance(m, InvalidSample)]
+def _take_all(reader, batch: int = 1000):
+    """Every data sample the reader holds, in batches. A listener is called when data arrive,
+    not again for what a call left behind: taking one batch a call left a backlog that the
+    run's last call never took (a loaded machine's detector missed half a run's samples).
+    A writer leaving delivers an InvalidSample (instance state): skipped."""
+    while True:
+        got = reader.take(N=batch)
+        if not got:
+            return
+        yield from (m for m in got if not isinstance(m, InvalidSample))
 
 
 class LiveDetector:
@@ -47,6 +54,7 @@ class LiveDetector:
         self.lock = threading.Lock()
         self.feed = CribFeed(self.params, say=say)
         self.finished = False
+        self.final_stamp: Optional[int] = None
         self.publishers = 0
         self.lost = False
         self.last_data = time.monotonic()
@@ -54,9 +62,9 @@ class LiveDetector:
         rel = reliable(SUBSCRIBER_DEPTH)
         self._imu_prefix = "rt" + resolve(namespace, "wayside/")
         self._pubs = BuiltinDataReader(self.node.dp, BuiltinTopicDcpsPublication)
-        self.node.reader(Topic(resolve(namespace, CRIBS), "sensor_msgs/msg/JointState", rel),
-                         Listener(on_data_available=self._on_cribs,
-                                  on_subscription_matched=self._on_matched))
+        self.cribs_reader = self.node.reader(
+            Topic(resolve(namespace, CRIBS), "sensor_msgs/msg/JointState", rel),
+            Listener(on_data_available=self._on_cribs, on_subscription_matched=self._on_matched))
         self.node.reader(Topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray",
                                reliable(10)), Listener(on_data_available=self._on_diag))
         self.discover()
@@ -97,22 +105,24 @@ class LiveDetector:
                          f"the report covers what arrived")
 
     def _on_diag(self, reader) -> None:
-        for msg in _valid(reader.take(N=100)):
+        for msg in _take_all(reader, 100):
             for st in msg.status:
                 if st.message == "finished" and st.name == "rail_dyn: simulator":
                     with self.lock:
                         self.finished = True
+                        self.final_stamp = _ns(msg.header.stamp)  # the run's last sample
 
     def _on_cribs(self, reader) -> None:
-        for msg in _valid(reader.take(N=1000)):
+        for msg in _take_all(reader):
             with self.lock:
                 self.last_data = time.monotonic()
                 self._say_all(self.feed.on_cribs(_ns(msg.header.stamp), list(msg.name),
                                                  msg.effort))
 
     def _on_imu(self, name: str, reader) -> None:
-        for msg in _valid(reader.take(N=1000)):
+        for msg in _take_all(reader):
             with self.lock:
+                self.last_data = time.monotonic()
                 self._say_all(self.feed.on_accel(name, _ns(msg.header.stamp),
                                                  -msg.linear_acceleration.z))
 
@@ -123,22 +133,53 @@ class LiveDetector:
 
     # ---- main loop
     def run(self, idle_timeout: float = 10.0, max_wait: float = 600.0) -> list[WheelPassage]:
-        """Listen until the run finished (or the publisher was lost) and no data came for
-        ``idle_timeout`` s, or nothing at all came for ``max_wait`` s; then report."""
+        """Listen until the run has wholly arrived (its end-of-run status, and every sample up
+        to that status's stamp: :meth:`CribFeed.complete`); or it finished or its publisher
+        was lost and no sample (cribs or accelerometers) came for ``idle_timeout`` s (resp.
+        1 s); or, with no publisher left, none came for ``idle_timeout`` s; or nothing at all
+        for ``max_wait`` s. A matched publisher that is silent (a simulator compiling its
+        kernels, a stopped clock) is waited for: it has not ended. Then take what the readers
+        hold and report."""
         t0 = time.monotonic()
+        said_silent = False
         while True:
             time.sleep(0.05)
             self.discover()
             with self.lock:
                 quiet = time.monotonic() - self.last_data
                 started = self.feed.detector is not None
-                done = (self.finished or self.lost) and quiet > min(idle_timeout, 1.0)
-                if done or (started and quiet > idle_timeout) or \
+                if self.feed.complete(self.final_stamp):
+                    break
+                if (self.finished and quiet > idle_timeout) or \
+                        (self.lost and quiet > min(idle_timeout, 1.0)) or \
+                        (self.publishers == 0 and started and quiet > idle_timeout) or \
                         (not started and time.monotonic() - t0 > max_wait):
                     break
+                if started and quiet > idle_timeout and not said_silent:
+                    said_silent = True
+                    self.say(f"no sample for {quiet:.0f} s from a publisher still "
+                             f"matched: waiting for it (Ctrl-C reports what arrived)")
+        return self.report()
+
+    def close(self) -> None:
+        """Leave the domain now (before the interpreter's exit: see ``DdsNode.close``)."""
+        self.node.close(extra=[self._pubs, *self.imu_readers.values()])
+        self.imu_readers.clear()
+
+    def report(self) -> list[WheelPassage]:
+        """Take what the readers hold, release every held sample and give the report."""
+        self._on_cribs(self.cribs_reader)
+        for name, reader in list(self.imu_readers.items()):
+            self._on_imu(name, reader)
         with self.lock:
             self._say_all(self.feed.finish())
             if self.finished:
-                self.say(f"publisher finished the run: {self.feed.samples} crib samples "
-                         f"received")
+                last, final = self.feed.last_stamp, self.final_stamp
+                if last is not None and last >= final:
+                    self.say(f"publisher finished the run: {self.feed.samples} crib samples "
+                             f"received")
+                else:
+                    got = "none" if last is None else f"to sim time {last * 1e-9:.6f} s"
+                    self.say(f"publisher finished the run at sim time {final * 1e-9:.6f} s; "
+                             f"crib samples arrived {got} only: the report covers them")
         return sorted(self.feed.passages, key=lambda w: (w.wheel, w.side))

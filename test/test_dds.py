@@ -17,11 +17,13 @@ from cyclonedds.core import Policy  # noqa: E402
 
 from msg_adapters import messages as mk  # noqa: E402
 from msg_adapters.bag import read_bag  # noqa: E402
-from msg_adapters.dds import DdsNode, discovery_range, domain_id  # noqa: E402
+from msg_adapters.dds import DdsNode, DdsSink, discovery_range, domain_id  # noqa: E402
 from msg_adapters.dds_types import dds_topic_name, dds_type, dds_type_name, to_dds  # noqa: E402
 from msg_adapters.qos import reliable  # noqa: E402
 from msg_adapters.topics import Topic  # noqa: E402
 from msg_adapters.typestore import TYPES, serialize, type_hash  # noqa: E402
+from rail_dyn import load_scenario  # noqa: E402
+from rail_dyn.sim_service import service_topics  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 DOMAIN = str(150 + os.getpid() % 80)
@@ -160,11 +162,6 @@ def test_every_sample_arrives_and_live_detector_equals_offline(tmp_path, monkeyp
             continue
         assert got[topic] == payloads, f"{topic}: {len(got[topic])} of {len(payloads)}"
     live = json.loads(d_out)["passages"]
-    if not live and "crib samples received" not in d_err:
-        # seen in full runs of this module only (alone it passes): the live detector matched
-        # the publisher and received no sample at all; the samples above all arrived at the
-        # listener. Not understood yet (issue 13 note); the equality below is strict otherwise
-        pytest.xfail(f"live detector received no samples in this run: {d_err.strip()!r}")
     offline = json.loads(subprocess.run(
         [sys.executable, "-m", "rail_dyn.cli", "detect", str(bag), "--json"],
         capture_output=True, text=True, cwd=ROOT, check=True).stdout)["passages"]
@@ -172,7 +169,8 @@ def test_every_sample_arrives_and_live_detector_equals_offline(tmp_path, monkeyp
     assert [{k: r[k] for k in keys} for r in live] == \
         [{k: r[k] for k in keys} for r in offline], d_err
     assert [r["level"] for r in live].count("WARN") == 1
-    assert "publisher finished the run" in d_err
+    n_cribs = len(want["/rail_dyn/wayside/cribs"])
+    assert f"publisher finished the run: {n_cribs} crib samples received" in d_err
 
 
 @pytest.mark.slow
@@ -206,3 +204,35 @@ def test_late_subscriber_says_so_and_killed_publisher_is_reported(tmp_path):
     assert "joined late: first crib sample at sim time" in err
     assert "publisher lost at sim time" in err
     json.loads(out)
+
+
+@pytest.mark.slow
+def test_live_detector_waits_for_a_silent_publisher(tmp_path, monkeypatch):
+    """The example bag played over DDS, silent halfway through for longer than the detector's
+    idle timeout with its publisher alive (as a simulator compiling its kernels is): the
+    detector says it waits, takes the whole run and reports what ``detect`` does on the bag."""
+    monkeypatch.setattr(sys.modules[__name__], "DOMAIN", str(int(DOMAIN) + 2))
+    monkeypatch.setenv("ROS_DOMAIN_ID", DOMAIN)
+    bag = ROOT / "bags" / "wayside_wheel_flat"
+    topics = {t.name: t for t in service_topics(load_scenario("wayside_wheel_flat")).values()}
+    det = _detector(idle="2")
+    _wait_line(det, "listening on DDS", stream="stderr")
+    sink = DdsSink(on_event=lambda text: None, wait_for_acks_s=30.0)
+    sink.open(list(topics.values()))
+    time.sleep(2.0)  # discovery
+    msgs = list(read_bag(bag))
+    for i, m in enumerate(msgs):
+        if i == len(msgs) // 2:  # silent until the detector has given up waiting... or not
+            _wait_line(det, "from a publisher still matched: waiting for it", stream="stderr")
+        sink.write(topics[m.topic], m.data, m.log_time_ns)
+    sink.close()
+    d_out, d_err = det.communicate(timeout=120)
+    assert det.returncode == 0, d_err
+    n_cribs = sum(m.topic == "/rail_dyn/wayside/cribs" for m in msgs)
+    assert f"publisher finished the run: {n_cribs} crib samples received" in d_err, d_err
+    offline = json.loads(subprocess.run(
+        [sys.executable, "-m", "rail_dyn.cli", "detect", str(bag), "--json"],
+        capture_output=True, text=True, cwd=ROOT, check=True).stdout)["passages"]
+    keys = ("wheel", "side", "level", "peak_kn", "nominal_kn", "impact_ratio", "speed_kmh")
+    assert [{k: r[k] for k in keys} for r in json.loads(d_out)["passages"]] == \
+        [{k: r[k] for k in keys} for r in offline]

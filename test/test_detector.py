@@ -118,3 +118,36 @@ def test_bad_detector_parameter_is_refused():
         build(DetectorParams, {"warn_n": -1}, "detector")
     with pytest.raises(ScenarioError, match=r"detector\.error_n: got 1000\.0; allowed: > warn_n"):
         build(DetectorParams, {"error_n": 1000.0}, "detector")
+
+
+def test_a_feed_joined_late_reports_whole_wheels_only():
+    """CribFeed joined at a range of moments of the example bag's run: before the first
+    wheel (quiet since) -> the whole run's report; anywhere inside the truck's passage,
+    including the 1-3 ms between two cribs when the zone reads quiet (a joined-late detector
+    once reported a partial wheel from there) -> no wheel at all."""
+    from msg_adapters.replay import crib_loads, imu_accel_down
+    from rail_dyn.wayside_feed import CribFeed
+    bag = ROOT / "bags" / "wayside_wheel_flat"
+    t, loads, names = crib_loads(bag)
+    ta, acc = imu_accel_down(bag, names)
+    assert np.array_equal(ta, t)  # one accelerometer sample a crib sample in this bag
+    det = StreamingDetector(names)  # the offline report (replay) of the same arrays
+    full = [w for i in range(t.size) for w in det.feed(t[i], loads[i], acc[i])] + det.flush()
+    on = np.nan_to_num(loads, nan=0.0).max(1) > DetectorParams().presence_n
+    first, last = t[on][0], t[on][-1]
+    gaps = t[1:][on[:-1] & ~on[1:]]  # the zone's first quiet samples inside the passage
+    assert gaps.size and first < gaps[0] < last
+    joins = [0.3 * first, first - 1e-3, first, first + 1e-3, *gaps[:2], 0.5 * (first + last)]
+    for join in joins:
+        feed = CribFeed(say=lambda text: None)
+        out = []
+        for i in np.flatnonzero(t >= join):
+            ns = int(round(t[i] * 1e9))
+            for j, name in enumerate(names):
+                if not np.isnan(acc[i, j]):
+                    out += feed.on_accel(name, ns, acc[i, j])
+            out += feed.on_cribs(ns, names, loads[i])
+        out += feed.finish()
+        got = sorted((w.wheel, w.side, w.peak_n, w.nominal_n, w.speed_kmh) for w in out)
+        want = sorted((w.wheel, w.side, w.peak_n, w.nominal_n, w.speed_kmh) for w in full)
+        assert got == (want if join < first else []), f"joined at {join:.5f} s"

@@ -8,18 +8,18 @@ import pytest
 from rail_dyn import Simulation, ScenarioError, load_scenario
 from rail_dyn.kernels import have_numba
 
+from conftest import reference_run
+
 pytestmark = pytest.mark.skipif(not have_numba(), reason="numba is not installed: the "
                                 "compiled kernel is optional and the reference path runs")
 
 
 def pair(name, **ov):
-    out = {}
-    for k in ("reference", "compiled"):
-        sc = load_scenario(name, dict(ov, **{"integrator.kernel": k, "output.sleepers": False}))
-        sim = Simulation(sc)
-        assert sim.kernel == k
-        out[k] = sim.run(every=5)
-    return out["reference"], out["compiled"]
+    sc = load_scenario(name, dict(ov, **{"integrator.kernel": "compiled",
+                                         "output.sleepers": False}))
+    sim = Simulation(sc)
+    assert sim.kernel == "compiled"
+    return reference_run(name, **ov), sim.run(every=5)
 
 
 @pytest.mark.parametrize("speed", [54.0, 160.0])

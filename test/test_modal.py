@@ -14,17 +14,18 @@ from rail_dyn.kernels import have_numba
 from rail_dyn.modal_track import mirror_subspaces, modal_basis
 from rail_dyn.system import CoupledSystem
 
+from conftest import reference_run
+
 needs_numba = pytest.mark.skipif(not have_numba(), reason="numba is not installed: the modal "
                                  "kernel is optional and the reference path runs")
 
 
 def pair(name, modal=None, **ov):
     base = dict(ov, **{"output.sleepers": False})
-    ref = Simulation(load_scenario(name, dict(base, **{"integrator.kernel": "reference"})))
     sim = Simulation(load_scenario(name, dict(base, **{"integrator.kernel": "modal"},
                                               **(modal or {}))))
     assert sim.kernel == "modal"
-    return ref.run(every=5), sim.run(every=5), sim
+    return reference_run(name, **ov), sim.run(every=5), sim
 
 
 def errors(a, b):

@@ -115,11 +115,7 @@ class DetectorNode(Node):
                 self._maybe_end()
 
     def _maybe_end(self) -> None:
-        """The run is over once its last crib sample has come and nothing waits for an
-        accelerometer (the end-of-run message can overtake the data on other topics)."""
-        f = self.feed
-        if self.finished_at is not None and f.last_stamp is not None and \
-                f.last_stamp >= self.finished_at and not f.pending:
+        if self.feed.complete(self.finished_at):
             self.end_run()
 
     def end_if_stalled(self, grace_s: float = 2.0) -> None:
