@@ -34,9 +34,10 @@ track:
     spacing_m: 0.6069  # m; sleeper spacing; paper, Appendix A
     length_m: 2.36  # m; sleeper length; paper, Appendix A
     mass_kg: 180.0  # kg; sleeper mass; paper, Appendix A
-    bending_stiffness_n_m2: 1300000.0  # N m^2; sleeper EI in the vertical-transverse plane; assumption: North American timber tie (the paper's 136RE/36-in freight setting), E ~ 12 GPa hardwood, 0.229 x 0.178 m section; sensitivity in docs/validation.md
-    width_m: 0.229  # m; sleeper width along the track (pitch inertia, ballast rotational stiffness); assumption: 9-in tie
-    depth_m: 0.178  # m; sleeper depth (pitch inertia); assumption: 7-in tie
+    bending_stiffness_n_m2: 1600000.0  # N m^2; sleeper EI in the vertical-transverse plane; assumption: concrete monoblock consistent with the 180 kg and 2.36 m: E = 38 GPa (EN 1992-1-1 Table 3.1, C55/67) x I of the mean section, 0.229 x 0.131 m (area = mass / (2,550 kg/m^3 x length)); sensitivity in docs/validation.md
+    rigid: false  # a rigid sleeper: bending stiffness RIGID_SLEEPER_EI_N_M2 (1e11 N m^2; its first free bending mode near 25 kHz) instead of bending_stiffness_n_m2; the common track benchmarks' choice; assumption: a penalty stiffness keeps the DOF layout
+    width_m: 0.229  # m; sleeper width along the track (pitch inertia, ballast rotational stiffness); assumption: the mean width of a monoblock (0.30 m base, 0.17 m top at its rail seats for a B70; 9 in)
+    depth_m: 0.131  # m; sleeper depth (pitch inertia, bending stiffness); assumption: the mean depth that gives the 180 kg at 2,550 kg/m^3 with width_m
   pad:  # rail pads
     stiffness_n_per_m: 200000000.0  # N/m; pad stiffness per rail seat; paper, Appendix A
     damping_n_s_per_m: 30000.0  # N s/m; pad damping per rail seat; paper, Appendix A

@@ -15,13 +15,19 @@ from .errors import ScenarioError
 from .schema import param
 
 __all__ = ["RailParams", "SleeperParams", "PadParams", "BallastParams", "TrackParams",
-           "VehicleParams", "ContactParams", "IntegratorParams", "WHEEL_NAMES", "RAIL_NAMES"]
+           "VehicleParams", "ContactParams", "IntegratorParams", "WHEEL_NAMES", "RAIL_NAMES",
+           "RIGID_SLEEPER_EI_N_M2"]
 
 #: Column order of every per-wheel output (w1 = leading wheelset).
 WHEEL_NAMES = ("w1_left", "w1_right", "w2_left", "w2_right")
 RAIL_NAMES = ("left", "right")
 
 PAPER = "paper, Appendix A"
+
+#: a rigid sleeper's bending stiffness: ~6e4 x a real one's, its first free bending mode
+#: near 25 kHz (above any band the model serves); 1e9 left +0.015 % of sleeper bending in the
+#: static deflection and a mode at 2.3 kHz
+RIGID_SLEEPER_EI_N_M2 = 1e11
 
 
 @dataclass(frozen=True)
@@ -53,14 +59,31 @@ class SleeperParams:
     spacing_m: float = param(0.6069, gt=0, unit="m", doc="sleeper spacing", source=PAPER)
     length_m: float = param(2.36, gt=0, unit="m", doc="sleeper length", source=PAPER)
     mass_kg: float = param(180.0, gt=0, unit="kg", doc="sleeper mass", source=PAPER)
+    # Timber or concrete: a 2.36 m sleeper of 180 kg is 76 kg/m. At a hardwood's 700-1,000
+    # kg/m^3 that is a 0.08-0.11 m^2 section (0.30 x 0.30 m), no tie in service; a 7 x 9 in
+    # timber tie of this length weighs 70-95 kg. At prestressed concrete's 2,550 kg/m^3 (EN
+    # 1991-1-1 Table A.1: 25 kN/m^3) it is 0.0299 m^2: a light concrete monoblock (about
+    # two thirds of a B70's section). So concrete, its bending stiffness from that section.
     bending_stiffness_n_m2: float = param(
-        1.3e6, gt=0, unit="N m^2", doc="sleeper EI in the vertical-transverse plane",
-        source="assumption: North American timber tie (the paper's 136RE/36-in freight setting), "
-               "E ~ 12 GPa hardwood, 0.229 x 0.178 m section; sensitivity in docs/validation.md")
+        1.6e6, gt=0, unit="N m^2", doc="sleeper EI in the vertical-transverse plane",
+        source="assumption: concrete monoblock consistent with the 180 kg and 2.36 m: E = 38 "
+               "GPa (EN 1992-1-1 Table 3.1, C55/67) x I of the mean section, 0.229 x 0.131 m "
+               "(area = mass / (2,550 kg/m^3 x length)); sensitivity in docs/validation.md")
+    rigid: bool = param(False, doc="a rigid sleeper: bending stiffness RIGID_SLEEPER_EI_N_M2 "
+                        "(1e11 N m^2; its first free bending mode near 25 kHz) instead of "
+                        "bending_stiffness_n_m2; the common track benchmarks' choice",
+                        source="assumption: a penalty stiffness keeps the DOF layout")
     width_m: float = param(0.229, gt=0, unit="m", doc="sleeper width along the track (pitch "
-                           "inertia, ballast rotational stiffness)", source="assumption: 9-in tie")
-    depth_m: float = param(0.178, gt=0, unit="m", doc="sleeper depth (pitch inertia)",
-                           source="assumption: 7-in tie")
+                           "inertia, ballast rotational stiffness)",
+                           source="assumption: the mean width of a monoblock (0.30 m base, 0.17 "
+                                  "m top at its rail seats for a B70; 9 in)")
+    depth_m: float = param(0.131, gt=0, unit="m", doc="sleeper depth (pitch inertia, bending "
+                           "stiffness)", source="assumption: the mean depth that gives the "
+                           "180 kg at 2,550 kg/m^3 with width_m")
+
+    @property
+    def effective_bending_stiffness_n_m2(self) -> float:
+        return RIGID_SLEEPER_EI_N_M2 if self.rigid else self.bending_stiffness_n_m2
 
 
 @dataclass(frozen=True)

@@ -55,10 +55,12 @@ def test_stream_is_a_generator_and_step_wise_matches_run():
     b.step(10 * (len(rest) - 1))
     b.step(a.step_index - b.step_index)
     # the same steps in other chunks: equal to round-off (the modal kernel groups the steps
-    # of a chunk into blocks, so its sums are grouped differently; bit-equal on other paths)
+    # of a chunk into blocks, so its sums are grouped differently; bit-equal on other paths).
+    # Measured 3e-15 with the former timber sleeper, 4e-12 with the concrete one (the same
+    # round-off through other modes: 3e-15 with either of its EI or depth alone)
     exact = a.kernel != "modal"
     fa, fb = rest[-1]["contact_force"], b.sample()["contact_force"]
-    assert np.array_equal(fa, fb) if exact else np.allclose(fa, fb, rtol=1e-12, atol=0)
+    assert np.array_equal(fa, fb) if exact else np.allclose(fa, fb, rtol=1e-10, atol=0)
 
 
 def test_smooth_run_starts_in_equilibrium():
@@ -69,7 +71,9 @@ def test_smooth_run_starts_in_equilibrium():
     dev = np.abs(r.contact_force - p0)
     early, later = dev[r.travel < 0.1].max(), dev[r.travel > 0.1].max()
     # no start-up transient: the first 0.1 m deviate no more than the sleeper-passing ripple
-    assert early <= later < 0.03 * p0
+    # does (1 % margin: measured 1470.4 vs 1470.6 N with the former timber sleeper, 1470.3 vs
+    # 1468.8 N with the concrete one; the vehicle started 2 % off its static position: 66 kN)
+    assert early <= 1.01 * later < 0.03 * p0
 
 
 def test_static_equilibrium_api():

@@ -63,3 +63,30 @@ def test_uniform_settlement_loads_only_ballast(tm):
     u[lay.sleeper[:, :, 0].ravel()] = 1e-3
     total = (tm.K @ u).sum()
     assert total == pytest.approx(20 * sc.track.ballast.per_sleeper()[0] * 1e-3, rel=1e-9)
+
+
+def test_a_rigid_sleeper_does_not_bend_and_stiffens_the_track():
+    """track.sleeper.rigid: under the static wheel loads every sleeper stays straight (its
+    seven nodes on a line, slopes equal to that line's), where the default concrete sleeper
+    bends; the rail deflects less, by the sleeper's bending share (a few per cent)."""
+    from rail_dyn import static_equilibrium
+    from rail_dyn.track.layout import sleeper_node_y
+
+    def bend(ov):
+        sc = load_scenario("paper_wheel_flat", ov)
+        st = static_equilibrium(sc)
+        lay = TrackLayout(sc.track.window_sleepers)
+        y = sleeper_node_y(sc.track.sleeper.length_m, sc.track.rail_centre_distance_m)
+        worst = 0.0
+        for u in range(lay.n_units):
+            w = st.u_track[lay.sleeper[u, :, 0]]
+            slope, w0 = np.polyfit(y, w, 1)
+            scale = np.abs(w).max()  # and scale / half-length for the slopes
+            worst = max(worst, np.abs(w - (w0 + slope * y)).max() / scale,
+                        np.abs(st.u_track[lay.sleeper[u, :, 1]] - slope).max() / scale * y[-1])
+        return worst, st.rail_deflection[0]
+
+    rigid, w_rigid = bend({"track.sleeper.rigid": True})
+    flexible, w = bend({})
+    assert rigid < 1e-4 < 0.01 < flexible
+    assert 0.01 < w / w_rigid - 1 < 0.15

@@ -104,7 +104,8 @@ def assemble(track: TrackParams, n_units: int) -> TrackMatrices:
         for k in range(6):
             L = y[k + 1] - y[k]
             dofs = np.concatenate([lay.sleeper[u, k], lay.sleeper[u, k + 1]])
-            parts["K_sleeper"].add(dofs, sleeper_beam.stiffness(L, sl.bending_stiffness_n_m2))
+            parts["K_sleeper"].add(dofs, sleeper_beam.stiffness(
+                L, sl.effective_bending_stiffness_n_m2))
             parts["M"].add(dofs, sleeper_beam.mass(L, m_per_len))
         for k in range(7):
             parts["K_ballast"].add([lay.sleeper[u, k, 0]], [[kb[k]]])

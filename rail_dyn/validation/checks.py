@@ -103,7 +103,7 @@ def _winkler(ov: dict):
 def check_winkler_eb_limit() -> Check:
     """Rigid sleeper, point pads, rail without shear flexibility, wheel over a sleeper: the
     discrete model must reduce to the Winkler beam up to the discreteness of the support."""
-    ov = {"track.sleeper.bending_stiffness_n_m2": 1e9, "track.pad.model": "point",
+    ov = {"track.sleeper.rigid": True, "track.pad.model": "point",
           "track.rail.shear_modulus_pa": 1e14}
     w, ref = _winkler(ov)
     err = w / ref - 1
@@ -115,13 +115,13 @@ def check_winkler_eb_limit() -> Check:
 
 def check_winkler_paper() -> Check:
     """The paper's track: Timoshenko shear and sleeper bending make it softer than Winkler."""
-    w_rigid, ref = _winkler({"track.sleeper.bending_stiffness_n_m2": 1e9})
+    w_rigid, ref = _winkler({"track.sleeper.rigid": True})
     w, _ = _winkler({})
     e_rigid, e = w_rigid / ref - 1, w / ref - 1
     ok = 0.0 < e_rigid < 0.08 and e_rigid < e < 0.25
     return Check("static rail deflection, paper track",
                  f"Winkler beam: {ref * 1e3:.3f} mm",
-                 f"rigid sleeper {w_rigid * 1e3:.3f} mm ({e_rigid * 100:+.1f}%), timber sleeper "
+                 f"rigid sleeper {w_rigid * 1e3:.3f} mm ({e_rigid * 100:+.1f}%), concrete sleeper "
                  f"{w * 1e3:.3f} mm ({e * 100:+.1f}%)",
                  "softer by 0-8% (rail shear, discrete support) and by < 25% with sleeper bending",
                  ok, {"error_rigid": e_rigid, "error": e})

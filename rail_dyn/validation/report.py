@@ -7,6 +7,7 @@ the paper's Figs. 8-11 plus the receptance and the cutting-and-merging compariso
 from __future__ import annotations
 
 import argparse
+import math
 import platform
 import time
 from pathlib import Path
@@ -132,13 +133,26 @@ def fig_cutting(out: Path) -> Path:
     return p
 
 
-def sleeper_sensitivity() -> list[tuple[float, float, float]]:
+def sleeper_sensitivity() -> list[tuple]:
+    """(label, EI or None for rigid, static rail deflection m, full-track resonance Hz,
+    rail-on-pad resonance Hz, flat peak N) for a range of sleeper bending stiffnesses."""
     rows = []
-    for ei in (0.65e6, 1.3e6, 5.2e6):
-        sc = load_scenario("paper_wheel_flat", {"track.sleeper.bending_stiffness_n_m2": ei})
-        st = static_equilibrium(sc)
-        r = ck.flat(track__sleeper__bending_stiffness_n_m2=ei, output__sleepers=False)
-        rows.append((ei, float(st.rail_deflection[0]), float(r.peak_contact_force[0])))
+    cases = [("timber-like, half", 0.8e6), ("the former timber assumption", 1.3e6),
+             ("default: concrete, 180 kg", None), ("twice", 3.2e6), ("rigid", "rigid")]
+    default = load_scenario("paper_steady_state").track.sleeper.bending_stiffness_n_m2
+    f = np.arange(30.0, 700.0, 2.0)
+    for label, ei in cases:
+        ov = ({"track.sleeper.rigid": True} if ei == "rigid" else
+              {"track.sleeper.bending_stiffness_n_m2": ei or default})
+        st = static_equilibrium(load_scenario("paper_wheel_flat", ov))
+        a = np.abs(receptance(load_scenario("paper_steady_state", ov), f, "sleeper", "both",
+                              n_sleepers=40))
+        peaks = [float(f[i]) for i in range(1, len(f) - 1) if a[i] > a[i - 1] and a[i] > a[i + 1]]
+        high = [p for p in peaks if p > 200.0]
+        kw = {k.replace(".", "__"): v for k, v in ov.items()}
+        r = ck.flat(output__sleepers=False, **kw)
+        rows.append((label, ei or default, float(st.rail_deflection[0]), peaks[0],
+                     high[0] if high else math.nan, float(r.peak_contact_force[0])))
     return rows
 
 
@@ -259,15 +273,26 @@ def write(outdir: Path) -> Path:
         "",
         "## Sensitivity to the sleeper's bending stiffness (an assumption)",
         "",
-        "| sleeper EI (N m^2) | static rail deflection (mm) | flat peak force (kN) |",
-        "|---|---|---|",
+        "| sleeper | EI (N m^2) | static rail deflection (mm) | full-track resonance (Hz) "
+        "| rail-on-pad resonance (Hz) | flat peak force, paper case (kN) |",
+        "|---|---|---|---|---|---|",
     ]
-    for ei, w, pk in sens:
-        lines.append(f"| {ei:.3g} | {w * 1e3:.3f} | {pk / 1e3:.1f} |")
+    for label, ei, w, f1, f2, pk in sens:
+        eis = ei if isinstance(ei, str) else f"{ei:.3g}"
+        lines.append(f"| {label} | {eis} | {w * 1e3:.3f} | {f1:.0f} | {f2:.0f} | "
+                     f"{pk / 1e3:.1f} |")
     lines += [
         "",
-        "Default 1.3e6 N m^2: a North American timber tie (E ~ 12 GPa, 0.229 x 0.178 m). 5.2e6 "
-        "is about a concrete monoblock.",
+        "Resonances: the first peak of the point receptance above a sleeper (rails and sleepers "
+        "on the ballast) and the first above 200 Hz (the rail on its pads), 40-sleeper track, "
+        "2 Hz steps. The sleeper is concrete: a 2.36 m sleeper of 180 kg is 76 kg/m, a "
+        "0.08-0.11 m^2 section at a hardwood's 700-1,000 kg/m^3 (no timber tie is that big; a 7 "
+        "x 9 in tie of this length weighs 70-95 kg) but 0.0299 m^2 at prestressed concrete's "
+        "2,550 kg/m^3 (EN 1991-1-1), a light monoblock about two thirds of a B70's section. "
+        "Its EI, 1.6e6 N m^2, is E = 38 GPa (EN 1992-1-1, C55/67) times the second moment of "
+        "that mean section (0.229 m wide, 0.131 m deep). Real monoblocks are deeper at the "
+        "rail seats than at the centre; the table shows what a factor of two either way does. "
+        "`track.sleeper.rigid: true` gives the common benchmarks' rigid sleeper.",
         "",
         "## Other choices the paper leaves open",
         "",
