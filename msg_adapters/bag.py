@@ -263,6 +263,22 @@ def read_bag(bag_dir: str | Path, topics=None, complete: bool = True) -> Iterato
                 from exc
 
 
+def bag_topics(bag_dir: str | Path) -> list[str]:
+    """The topics of a bag's channels, from its summary (no message is read): sorted."""
+    path = find_mcap(bag_dir)
+    with open(path, "rb") as f:
+        try:
+            summary = make_reader(f).get_summary()
+        except Exception as exc:  # noqa: BLE001 - mcap's errors for a damaged file
+            raise BagError(f"{path}: unreadable or damaged ({type(exc).__name__}: {exc}); "
+                           f"`rail-dyn recover {Path(bag_dir)}` keeps its intact chunks") \
+                from exc
+    if summary is None:
+        raise BagError(f"{path}: no summary (a bag cut short?); `rail-dyn recover "
+                       f"{Path(bag_dir)}` completes it")
+    return sorted({c.topic for c in summary.channels.values()})
+
+
 def _check_file_crcs(f, path: Path) -> None:
     """The summary's CRC (footer) and the data section's (DataEnd) where the writer gave them
     (0: not given); BagError if either fails. Leaves ``f`` at the start."""

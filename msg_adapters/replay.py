@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .bag import BagError, read_bag
+from .bag import BagError, bag_topics, read_bag
 from .topics import CRIBS, SLEEPERS, WHEELS
 from .typestore import deserialize
 
@@ -19,16 +19,25 @@ def _t(stamp) -> float:
 
 
 def namespace_of(bag_dir: str | Path) -> str:
-    """The simulator namespace of a bag: the prefix of its wheels/... topics."""
-    seen = set()
-    for m in read_bag(bag_dir):
-        if "/wheels/" in m.topic and m.topic.endswith("/contact_force"):
-            return m.topic.split("/wheels/")[0]
-        seen.add(m.topic)
-    listed = ", ".join(sorted(seen)[:5]) + (", ..." if len(seen) > 5 else "")
+    """The simulator namespace of a bag: the prefix of its wheels/... topics (from the bag's
+    summary: no message is read)."""
+    seen = bag_topics(bag_dir)
+    for topic in seen:
+        if "/wheels/" in topic and topic.endswith("/contact_force"):
+            return topic.split("/wheels/")[0]
+    listed = ", ".join(seen[:5]) + (", ..." if len(seen) > 5 else "")
     raise BagError(f"{bag_dir}: not a rail_dyn bag (no <namespace>/wheels/<wheel>/contact_force "
                    f"topic; it has {listed or 'no messages'}); record one with `rail-dyn run "
                    f"SCENARIO --out BAG` or the simulator node")
+
+
+def _payloads(bag_dir, topics) -> dict[str, list[bytes]]:
+    """The payloads of each of ``topics`` in log-time order, in one pass over the bag (each
+    pass decompresses and parses every chunk: the topics share them)."""
+    out: dict[str, list[bytes]] = {t: [] for t in topics}
+    for m in read_bag(bag_dir, topics=list(topics)):
+        out[m.topic].append(m.data)
+    return out
 
 
 def seat_forces(bag_dir: str | Path, namespace: str | None = None):
@@ -59,27 +68,27 @@ def joint_efforts(bag_dir, relative: str, namespace: str | None = None):
 def contact_forces(bag_dir: str | Path, namespace: str | None = None):
     """(t (n,), force (n, 4) N) from the four ``wheels/<w>/contact_force`` topics (truth)."""
     ns = namespace if namespace is not None else namespace_of(bag_dir)
-    cols = {}
-    for i, w in enumerate(WHEELS):
-        ts, fs = [], []
-        for m in read_bag(bag_dir, topics=[f"{ns}/wheels/{w}/contact_force"]):
-            msg = deserialize("geometry_msgs/msg/WrenchStamped", m.data)
-            ts.append(_t(msg.header.stamp))
-            fs.append(msg.wrench.force.z)
-        cols[i] = (np.array(ts), np.array(fs))
-    t = cols[0][0]
-    return t, np.stack([cols[i][1] for i in range(4)], 1)
+    topics = [f"{ns}/wheels/{w}/contact_force" for w in WHEELS]
+    got = _payloads(bag_dir, topics)
+    cols = []
+    for topic in topics:
+        msgs = [deserialize("geometry_msgs/msg/WrenchStamped", d) for d in got[topic]]
+        cols.append((np.array([_t(m.header.stamp) for m in msgs]),
+                     np.array([m.wrench.force.z for m in msgs])))
+    return cols[0][0], np.stack([f for _, f in cols], 1)
 
 
 def imu_accel_down(bag_dir: str | Path, sensor_names, namespace: str | None = None):
     """(t (n,), accel (n, sensors) m/s^2, positive down) of ``wayside/<name>/imu/data_raw``
     on a common time base (NaN where a sensor had no reading)."""
     ns = namespace if namespace is not None else namespace_of(bag_dir)
+    topic = {name: f"{ns}/wayside/{name}/imu/data_raw" for name in sensor_names}
+    got = _payloads(bag_dir, topic.values())
     series = {}
     for name in sensor_names:
         d = {}
-        for m in read_bag(bag_dir, topics=[f"{ns}/wayside/{name}/imu/data_raw"]):
-            msg = deserialize("sensor_msgs/msg/Imu", m.data)
+        for data in got[topic[name]]:
+            msg = deserialize("sensor_msgs/msg/Imu", data)
             d[msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec] = \
                 -msg.linear_acceleration.z
         series[name] = d

@@ -405,6 +405,9 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("rail-dyn: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `rail-dyn detect BAG | head`: the reader left, not an error
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no flush error
+        return 0
 
 
 if __name__ == "__main__":

@@ -444,3 +444,20 @@ def test_recover_sigkilled_at_several_moments_reruns(tmp_path):
         again = _cli("recover", str(bag))
         assert again.returncode in (0, 1), again.stderr
         assert sum(1 for _ in read_bag(bag)) == clean, delay
+
+
+def test_a_closed_pipe_ends_the_output_quietly():
+    """`rail-dyn detect BAG | head -1`: the reader has gone when the report is written; the
+    command ends with status 0 and no traceback (a read end closed before the start makes the
+    first write fail, every time)."""
+    import os
+    r, w = os.pipe()
+    os.close(r)
+    try:
+        p = subprocess.run([sys.executable, "-m", "rail_dyn.cli", "detect",
+                            str(ROOT / "bags" / "wayside_wheel_flat")], stdout=w,
+                           stderr=subprocess.PIPE, text=True, cwd=ROOT, timeout=120)
+    finally:
+        os.close(w)
+    assert p.returncode == 0 and "Traceback" not in p.stderr and "Error" not in p.stderr, \
+        p.stderr
