@@ -115,7 +115,7 @@ class CribFeed:
         out = self._drain(final=True)
         if self._waiting_quiet and not self.skipped:  # quiet to the end: nothing under way
             for held in self._held:
-                out += self._fed(*held)
+                out += self._to_detector(*held)
             self._held.clear()
             self._waiting_quiet = False
         if not self._waiting_quiet:
@@ -202,12 +202,12 @@ class CribFeed:
                 self.say(f"skipped {self.skipped} crib samples of a passage already under way")
             out = []
             for held in self._held:
-                out += self._fed(*held)
+                out += self._to_detector(*held)
             self._held.clear()
-            return out + self._fed(t, load, acc)
-        return self._fed(t, load, acc)
+            return out + self._to_detector(t, load, acc)
+        return self._to_detector(t, load, acc)
 
-    def _fed(self, t: float, load: np.ndarray, acc: np.ndarray) -> list[WheelPassage]:
+    def _to_detector(self, t: float, load: np.ndarray, acc: np.ndarray) -> list[WheelPassage]:
         self.samples += 1
         return self._record(self.detector.feed(t, load, acc))
 

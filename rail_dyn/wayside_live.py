@@ -33,10 +33,9 @@ def _ns(stamp) -> int:
 
 
 def _take_all(reader, batch: int = 1000):
-    """Every data sample the reader holds, in batches. A listener is called when data arrive,
-    not again for what a call left behind: taking one batch a call left a backlog that the
-    run's last call never took (a loaded machine's detector missed half a run's samples).
-    A writer leaving delivers an InvalidSample (instance state): skipped."""
+    """Every data sample the reader holds, in batches: ``report`` takes what is left after
+    the listeners this way. A writer leaving delivers an InvalidSample (instance state):
+    skipped."""
     while True:
         got = reader.take(N=batch)
         if not got:
@@ -163,7 +162,7 @@ class LiveDetector:
 
     def close(self) -> None:
         """Leave the domain now (before the interpreter's exit: see ``DdsNode.close``)."""
-        self.node.close(extra=[self._pubs, *self.imu_readers.values()])
+        self.node.close(extra=[self._pubs])  # the accelerometer readers are node.readers
         self.imu_readers.clear()
 
     def report(self) -> list[WheelPassage]:
