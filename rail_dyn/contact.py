@@ -28,10 +28,15 @@ import numpy as np
 from .defects import RailSurface, WheelSurface
 from .elements.timoshenko_rail import alpha
 
-__all__ = ["ContactModel", "ContactState", "RAIL_OF_WHEEL"]
+__all__ = ["ContactModel", "ContactState", "RAIL_OF_WHEEL", "rail_of_wheel"]
 
 #: rail (0 left, 1 right) under each wheel, WHEEL_NAMES order
 RAIL_OF_WHEEL = np.array([0, 1, 0, 1])
+
+
+def rail_of_wheel(n_wheels: int) -> np.ndarray:
+    """The rail under each of ``n_wheels`` wheels (trucks in a row: left, right, ...)."""
+    return np.tile(RAIL_OF_WHEEL[:2], n_wheels // 2)
 
 
 #: Hermite cubics of eq. 4 as polynomials in xi: N_j(xi) = sum_p _POW[p, j] xi^p, with the
@@ -50,13 +55,14 @@ def hermite_powers(h: float) -> np.ndarray:
 
 @dataclass
 class ContactState:
-    force: np.ndarray           # (4,) N, compression positive
-    overlap_centre: np.ndarray  # (4,) m, overlap at the wheel centre line (negative: gap)
-    spring_force: np.ndarray    # (4, n) N
-    element: np.ndarray         # (4, n) rail element of each sub-spring
-    xi: np.ndarray              # (4, n) its local coordinate in [-1, 1]
-    u_dofs: np.ndarray          # (4, 2, 4) u-DOFs of the (at most two) elements under a wheel
-    moments: np.ndarray         # (4, 2, 4) sum f xi^p for p = 0..3 on those elements
+    # per wheel (4 a truck, WHEEL_NAMES order truck by truck):
+    force: np.ndarray           # (w,) N, compression positive
+    overlap_centre: np.ndarray  # (w,) m, overlap at the wheel centre line (negative: gap)
+    spring_force: np.ndarray    # (w, n) N
+    element: np.ndarray         # (w, n) rail element of each sub-spring
+    xi: np.ndarray              # (w, n) its local coordinate in [-1, 1]
+    u_dofs: np.ndarray          # (w, 2, 4) u-DOFs of the (at most two) elements under a wheel
+    moments: np.ndarray         # (w, 2, 4) sum f xi^p for p = 0..3 on those elements
     pow_h: np.ndarray           # (4, 4) hermite_powers(h)
     elem_dofs: np.ndarray       # (2, n_el, 8) DOF table, for the point-wise view
 
@@ -75,20 +81,23 @@ class ContactState:
         e = self.element[wheel, mask]
         h = self.pow_h[0, 1] * 8  # slope column carries h/8
         a, _ = alpha(self.xi[wheel, mask], h)
-        return self.elem_dofs[RAIL_OF_WHEEL[wheel], e], a.T
+        return self.elem_dofs[RAIL_OF_WHEEL[wheel % 2], e], a.T
 
     def centre_view(self, centre: int):
-        """(dofs (4, 8), alpha (4, 8)) interpolating each rail under its wheel's centre."""
+        """(dofs (w, 8), alpha (w, 8)) interpolating each rail under its wheel's centre."""
         e = self.element[:, centre]
         a, _ = alpha(self.xi[:, centre], self.pow_h[0, 1] * 8)
-        return self.elem_dofs[RAIL_OF_WHEEL, e], a.T
+        return self.elem_dofs[rail_of_wheel(e.size), e], a.T
 
 
 class ContactModel:
-    """Sub-spring contact for the four wheels over the current track window."""
+    """Sub-spring contact for the wheels (4 a truck) over the current track window.
+
+    ``static_load``: the static wheel load (N), one for all wheels or one per wheel (trucks of
+    loaded and empty cars): the sub-springs of each wheel are calibrated at its own."""
 
     def __init__(self, radius: float, spacing: float, half_window: float, hertz: float,
-                 static_load: float, wheels: list[WheelSurface], rails: list[RailSurface],
+                 static_load, wheels: list[WheelSurface], rails: list[RailSurface],
                  profile_factor: float = 1.0):
         n_half = int(math.ceil(half_window / spacing))
         self.s = np.arange(-n_half, n_half + 1) * spacing
@@ -102,10 +111,11 @@ class ContactModel:
         self.rails = rails
         self.hertz = hertz
         # calibration at the static load on a rigid rail, paper section 2.3
-        d0 = (static_load / hertz) ** (2 / 3)
+        d0 = (np.asarray(static_load, dtype=float) / hertz) ** (2 / 3)
         self.static_overlap = d0
-        self.k_spring = static_load / np.maximum(d0 - self.circle_gap, 0).sum()
+        self.k_spring = static_load / np.maximum(d0[..., None] - self.circle_gap, 0).sum(-1)
         self.centre = n_half
+        self.rail_of_wheel = rail_of_wheel(len(wheels))
 
     def rigid_rail_patch(self, load: float) -> tuple[float, np.ndarray]:
         """(approach, sub-spring forces) of a round wheel pressed by ``load`` (N) on a rigid,
@@ -151,7 +161,7 @@ class ContactModel:
         return gap
 
     def evaluate(self, x_wheel, theta, u_wheel, u_track, x_start, h, elem_dofs) -> ContactState:
-        """Contact of the 4 wheels at ground positions ``x_wheel`` (m) and rolled angles
+        """Contact of the wheels at ground positions ``x_wheel`` (m) and rolled angles
         ``theta`` (rad), wheel contact-point displacements ``u_wheel`` (m, down) and track
         displacement vector ``u_track``; the window starts at ground ``x_start`` with rail
         elements of length ``h``; ``elem_dofs[rail]`` is the (n_elements, 8) DOF table.
@@ -159,26 +169,26 @@ class ContactModel:
         The sub-springs under one wheel span at most two rail elements (window < h), so the
         rail deflection is evaluated from those elements' polynomial coefficients (Horner).
         """
-        x = x_wheel[:, None] + self.s[None, :]                    # (4, n)
+        x = x_wheel[:, None] + self.s[None, :]                    # (w, n)
         loc = (x - x_start) / h
         n_el = elem_dofs.shape[1]
         e_first = np.clip(np.floor(loc[:, 0]).astype(np.int64), 0, n_el - 2)
         e = np.clip(np.floor(loc).astype(np.int64), e_first[:, None], e_first[:, None] + 1)
         xi = 2.0 * (loc - e) - 1.0
         pair = e_first[:, None] + np.arange(2)                    # (4, 2)
-        u_dofs = elem_dofs[RAIL_OF_WHEEL[:, None], pair][:, :, _U_SLOTS]   # (4, 2, 4)
+        u_dofs = elem_dofs[self.rail_of_wheel[:, None], pair][:, :, _U_SLOTS]   # (w, 2, 4)
         pw = hermite_powers(h)
         coef = u_track[u_dofs] @ pw.T                             # (4, 2, 4 powers)
         which = e - e_first[:, None]                              # (4, n) in {0, 1}
         c = np.where(which[..., None] == 0, coef[:, :1, :], coef[:, 1:, :])  # (4, n, 4)
         u_rail = ((c[..., 3] * xi + c[..., 2]) * xi + c[..., 1]) * xi + c[..., 0]
         overlap = u_wheel[:, None] - u_rail
-        for i in range(4):
-            rail = self.rails[RAIL_OF_WHEEL[i]]
+        for i in range(x.shape[0]):
+            rail = self.rails[self.rail_of_wheel[i]]
             if not rail.empty:
                 overlap[i] -= rail.depth(x[i])
             overlap[i] -= self.wheel_gap(i, theta[i])
-        f = np.maximum(overlap, 0.0) * self.k_spring
+        f = np.maximum(overlap, 0.0) * np.reshape(self.k_spring, (-1, 1))
         # force moments sum f xi^p on each of the two elements, for the consistent load
         f0 = np.where(which == 0, f, 0.0)
         f1 = f - f0

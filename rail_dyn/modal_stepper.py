@@ -13,7 +13,6 @@ from collections import OrderedDict
 import numpy as np
 
 from .basis_cache import load_or_compute
-from .contact import RAIL_OF_WHEEL
 from .modal_track import DiscreteModal, ModalBasis, modal_basis
 
 __all__ = ["ModalStepper", "wheel_zone"]
@@ -26,9 +25,12 @@ class TrackLayoutMirror:
 
 
 _BASES: "OrderedDict[str, ModalBasis]" = OrderedDict()  # decompositions, by matrices + options
+#: block tables by basis, step and rows: the trucks of a train's groups share them (issue 12;
+#: 1-2 s each to build at a two-truck window)
+_TABLES: OrderedDict = OrderedDict()
 
 
-def _cached_basis(M, C, K, cutoff_hz, zone, mirror) -> ModalBasis:
+def _cached_basis(M, C, K, cutoff_hz, zone, mirror) -> tuple[ModalBasis, str]:
     key = hashlib.sha1()
     for A in (M, C, K):
         A = A.tocsr()
@@ -48,7 +50,7 @@ def _cached_basis(M, C, K, cutoff_hz, zone, mirror) -> ModalBasis:
         while len(_BASES) > 4:
             _BASES.popitem(last=False)
     _BASES.move_to_end(k)
-    return _BASES[k]
+    return _BASES[k], k
 
 
 def wheel_zone(system, margin_m: float = 0.1) -> np.ndarray:
@@ -89,7 +91,8 @@ class ModalStepper:
         lay = sim.system.layout
         mirror = lay.mirror() if TrackLayoutMirror.enabled else None
         self.mirror = mirror
-        self.basis = b = _cached_basis(tm.M, tm.C, tm.K, ig.modal_cutoff_hz, self.zone, mirror)
+        b, basis_key = _cached_basis(tm.M, tm.C, tm.K, ig.modal_cutoff_hz, self.zone, mirror)
+        self.basis = b
         self.disc = d = DiscreteModal.of(b, sim.dt, bool(sc.integrator.contact_predictor))
         n = sim.system.layout.n_dof
         self.n_dof = n
@@ -98,8 +101,9 @@ class ModalStepper:
         # rows of P the kernel reads: the zone's, or with a mirror-symmetric track and axles
         # square to it only the left rail's (the right rail's are +-: symmetric/antisymmetric)
         x_off = sim.system.vehicle.x_offset
-        self.paired = (b.n_sym is not None and x_off[0] == x_off[1] and x_off[2] == x_off[3]
-                       and list(RAIL_OF_WHEEL) == [0, 1, 0, 1])
+        rails = sim.system.contact.rail_of_wheel
+        self.paired = (b.n_sym is not None and bool(np.all(x_off[0::2] == x_off[1::2]))
+                       and bool(np.all(rails[0::2] == 0)) and bool(np.all(rails[1::2] == 1)))
         if self.paired:
             perm, _ = lay.mirror()
             left = np.intersect1d(self.zone, lay.rail[0].ravel())
@@ -121,15 +125,23 @@ class ModalStepper:
         cs = sim.contact_state
         F = cs.rail_load(n)
         dofs = np.flatnonzero(F)
-        self.prev_dof = np.zeros(32, dtype=np.int64)
-        self.prev_val = np.zeros(32)
+        nw = sim.system.n_wheels
+        self.prev_dof = np.zeros(8 * nw, dtype=np.int64)  # (6 a wheel are used)
+        self.prev_val = np.zeros(8 * nw)
         self.prev_n = np.array([dofs.size], dtype=np.int64)
         self.prev_dof[:dofs.size], self.prev_val[:dofs.size] = dofs, F[dofs]
         self._set_state(b.to_modal(sim.u, sim.v))
         self._rows_cache: dict = {}
         self.k_mid = int(b.n_sym) if self.paired else self.er.size // 2
-        self.tables = self._block_tables(BLOCK_STEPS)
-        R = 12 if self.paired else 24
+        key = (basis_key, sim.dt, bool(sc.integrator.contact_predictor), self.paired,
+               self.k_mid, np.asarray(row_dofs).tobytes())
+        if key not in _TABLES:
+            _TABLES[key] = self._block_tables(BLOCK_STEPS)
+            while len(_TABLES) > 4:
+                _TABLES.popitem(last=False)
+        _TABLES.move_to_end(key)
+        self.tables = _TABLES[key]
+        R = 3 * nw if self.paired else 6 * nw
         self._markov = np.zeros((2, R, BLOCK_STEPS * R))  # the block kernel's, between calls
         self._markov_rows = np.full(R, -1, dtype=np.int64)
 

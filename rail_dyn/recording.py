@@ -1,7 +1,7 @@
 """Outputs recorded by the stepping kernels, and the output samples rebuilt from them.
 
 At each output step a kernel copies, into preallocated rows (:class:`Recording`), the contact
-and vehicle outputs (38 numbers) and its track state: u, v, a at the DOFs the outputs read
+and vehicle outputs (38 numbers a truck) and its track state: u, v, a at the DOFs the outputs read
 (nodal kernel) or the whole modal state eta, b and the wheel loads (modal kernel). It never
 returns to Python per step or per sample.
 
@@ -24,16 +24,28 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from .contact import RAIL_OF_WHEEL
+from .contact import rail_of_wheel
 from .elements.timoshenko_rail import alpha
 
 __all__ = ["Recording", "Recorder", "Channels", "window_channels", "dof_channels",
-           "channel_values", "OUT_WIDTH", "MODAL_LOADS", "GROUPS"]
+           "channel_values", "OUT_WIDTH", "MODAL_LOADS", "GROUPS", "out_width", "modal_loads"]
 
-#: columns of a recorded output row: contact force (4), overlap (4), vehicle u, v, a (10 each)
-OUT_WIDTH = 38
-#: columns after the modal state: the load count, 32 DOFs (-1 unused), 32 values
-MODAL_LOADS = 65
+
+def out_width(n_wheels: int, n_vdof: int) -> int:
+    """Columns of a recorded output row: contact force and overlap (a column a wheel),
+    vehicle u, v, a (a column a DOF each)."""
+    return 2 * n_wheels + 3 * n_vdof
+
+
+def modal_loads(n_wheels: int) -> int:
+    """Columns after the modal state: the load count, 8 DOFs a wheel (-1 unused), their
+    values."""
+    return 1 + 16 * n_wheels
+
+
+#: one truck's: 38 and 65
+OUT_WIDTH = out_width(4, 10)
+MODAL_LOADS = modal_loads(4)
 #: output groups: 'rail' (the rail under each wheel), 'sleepers' (every window unit, where the
 #: scenario's output.sleepers asks for them), 'sensors' (the scenario's sensors)
 GROUPS = ("rail", "sleepers", "sensors")
@@ -48,11 +60,11 @@ class Recording:
     nodal kernel records (``state`` columns [u | v | a]); the modal kernel records eta, b and
     its loads (``4 m + MODAL_LOADS`` columns)."""
 
-    def __init__(self, capacity: int, state_width: int, dofs=None):
+    def __init__(self, capacity: int, state_width: int, dofs=None, width: int = OUT_WIDTH):
         self.capacity = capacity
         self.ctl = np.array([-1, 1, 0, 0], dtype=np.int64)
         self.step = np.zeros(capacity, dtype=np.int64)
-        self.out = np.zeros((capacity, OUT_WIDTH))
+        self.out = np.zeros((capacity, width))
         self.state = np.zeros((capacity, max(1, state_width)))
         self.dofs = np.zeros(0, dtype=np.int64) if dofs is None else np.asarray(dofs, np.int64)
 
@@ -254,7 +266,8 @@ def channel_values(sim, channels: Channels, X: np.ndarray, rec_dofs: np.ndarray)
         if acc.size:
             vals[:, acc] += X[:, m2:m4] @ Wb
         if Wr is not None:
-            vals += residual_loads(basis.zone, X[:, m4:m4 + MODAL_LOADS]) @ Wr
+            nl = modal_loads(sim.system.n_wheels)
+            vals += residual_loads(basis.zone, X[:, m4:m4 + nl]) @ Wr
         return vals
     n, nd = channels.Ou.shape[1], rec_dofs.size
     vals = np.zeros((S, channels.size))
@@ -269,8 +282,9 @@ def channel_values(sim, channels: Channels, X: np.ndarray, rec_dofs: np.ndarray)
 def residual_loads(zone: np.ndarray, rows: np.ndarray) -> np.ndarray:
     """(S, len(zone)) wheel loads on the residual zone from the recorded load columns."""
     S = rows.shape[0]
-    dof = rows[:, 1:33].astype(np.int64)
-    val = rows[:, 33:65]
+    k = (rows.shape[1] - 1) // 2
+    dof = rows[:, 1:1 + k].astype(np.int64)
+    val = rows[:, 1 + k:1 + 2 * k]
     L = np.zeros((S, zone.size))
     ok = dof >= 0
     r, j = np.nonzero(ok)
@@ -279,7 +293,7 @@ def residual_loads(zone: np.ndarray, rows: np.ndarray) -> np.ndarray:
 
 
 def wheel_rail_weights(sim, steps: np.ndarray):
-    """(dofs (S, 4, 4), weights (S, 4, 4)): the rail u-DOFs under each wheel centre at each
+    """(dofs (S, w, 4), weights (S, w, 4)): the rail u-DOFs under each wheel centre at each
     output step and their interpolation weights (eq. 4), as ``Simulation.sample`` reads them."""
     sysm = sim.system
     travel = sim.scenario.speed * steps * sim.dt
@@ -288,7 +302,7 @@ def wheel_rail_weights(sim, steps: np.ndarray):
     xi = 2.0 * (loc - e) - 1.0
     a, _ = alpha(xi.ravel(), sysm.h)                                           # (8, S*4)
     w = a[_U_SLOTS].T.reshape(xi.shape + (4,))
-    dofs = sysm.elem_dofs[RAIL_OF_WHEEL[None, :], e][..., _U_SLOTS]
+    dofs = sysm.elem_dofs[rail_of_wheel(e.shape[1])[None, :], e][..., _U_SLOTS]
     return dofs, w
 
 
@@ -304,8 +318,11 @@ class Recorder:
         sc = sim.scenario
         self.with_state = ("rail" in groups or ("sleepers" in groups and sc.output.sleepers)
                            or ("sensors" in groups and bool(sc.sensors)))
-        width = 4 * sim._md.basis.n_modes + MODAL_LOADS if sim.kernel == "modal" else 1
-        self.rec = Recording(capacity, width)
+        nw, nv = sim.system.n_wheels, sim.uv.size
+        width = (4 * sim._md.basis.n_modes + modal_loads(nw) if sim.kernel == "modal"
+                 else 1)
+        self.rec = Recording(capacity, width, width=out_width(nw, nv))
+        self._cols = (nw, nv)
         self._windows: dict = {}
         self._units = None
         self._wheel: dict = {}
@@ -370,21 +387,23 @@ class Recorder:
         steps = rec.step[:S].copy()
         out, X = rec.out[:S], rec.state[:S]
         t = steps * sim.dt
+        nw, nv = self._cols
+        o = 2 * nw
         res = {"step": steps, "t": t, "travel": sim.scenario.speed * t,
-               "contact_force": out[:, 0:4].copy(), "contact_overlap": out[:, 4:8].copy(),
-               "wheel_displacement": out[:, 8:18] @ sim.system.vehicle.contact.T}
+               "contact_force": out[:, 0:nw].copy(), "contact_overlap": out[:, nw:o].copy(),
+               "wheel_displacement": out[:, o:o + nv] @ sim.system.vehicle.contact.T}
         if "rail" in self.groups:
             dofs, w = wheel_rail_weights(sim, steps)
             Dw = np.unique(dofs)
             vals = self._wheel_channels(Dw).split(
                 channel_values(sim, self._wheel_channels(Dw), X, rec.dofs))
-            idx = np.searchsorted(Dw, dofs)                           # (S, 4, 4)
+            idx = np.searchsorted(Dw, dofs)                           # (S, w, 4)
             for q, name in (("u", "displacement"), ("v", "velocity"), ("a", "acceleration")):
                 at = np.take_along_axis(vals[q], idx.reshape(S, -1), 1).reshape(idx.shape)
                 res["rail_" + name] = np.einsum("swk,swk->sw", w, at)
-        res["vehicle_displacement"] = out[:, 8:18].copy()
-        res["vehicle_velocity"] = out[:, 18:28].copy()
-        res["vehicle_acceleration"] = out[:, 28:38].copy()
+        res["vehicle_displacement"] = out[:, o:o + nv].copy()
+        res["vehicle_velocity"] = out[:, o + nv:o + 2 * nv].copy()
+        res["vehicle_acceleration"] = out[:, o + 2 * nv:o + 3 * nv].copy()
         if "sleepers" in self.groups and sim.scenario.output.sleepers:
             n_u = sim.system.n_units
             res["sleeper_index"] = np.broadcast_to(np.arange(sim.j0, sim.j0 + n_u),

@@ -16,7 +16,7 @@ from typing import Callable, Iterator, Optional
 
 import numpy as np
 
-from .contact import RAIL_OF_WHEEL, ContactState
+from .contact import ContactState
 from .integrators import BandedNewmark, DenseNewmark, NewmarkConstants
 from .outputs import Result
 from .recording import GROUPS, Recorder, Recording
@@ -44,9 +44,12 @@ class Simulation:
     ``static`` (the initial :class:`~rail_dyn.statics.StaticState`).
     """
 
-    def __init__(self, scenario: Scenario):
+    def __init__(self, scenario: Scenario, trucks=None, roll_offset_m: float = 0.0):
+        """``trucks``: the vehicles on the window (``system.TruckPlacement`` list; default the
+        scenario's one truck); ``roll_offset_m``: travel rolled before the start (issue 12:
+        a group of a train's trucks started near the site keeps its defects' phases)."""
         self.scenario = sc = scenario
-        self.system = sysm = CoupledSystem(scenario)
+        self.system = sysm = CoupledSystem(scenario, trucks, roll_offset_m)
         self.dt = sc.dt
         nm = NewmarkConstants(self.dt, sc.integrator.newmark_beta, sc.integrator.newmark_gamma)
         self._track_int = BandedNewmark(sysm.track.M, sysm.track.C, sysm.track.K, nm)
@@ -59,8 +62,8 @@ class Simulation:
         self.v = np.zeros(n)
         self.a = np.zeros(n)
         self.uv = self.static.u_vehicle.copy()
-        self.vv = np.zeros(10)
-        self.av = np.zeros(10)
+        self.vv = np.zeros(self.uv.size)
+        self.av = np.zeros(self.uv.size)
         ud = self._unit = sysm.layout.unit_dofs  # a unit's DOFs: one cut shifts by them
         self._merge_u = (self.static.u_track[-ud:].copy()
                          if sc.track.merge_state == "static" else np.zeros(ud))
@@ -175,7 +178,7 @@ class Simulation:
 
     # ------------------------------------------------------------- compiled
     def _setup_compiled(self, nm) -> None:
-        from .contact import RAIL_OF_WHEEL, _U_SLOTS, hermite_powers
+        from .contact import _U_SLOTS, hermite_powers
         ti = self._track_int
         b = ti.bandwidth
 
@@ -186,14 +189,16 @@ class Simulation:
             gravity=sysm.vehicle.gravity, G=np.ascontiguousarray(sysm.vehicle.contact),
             s=sysm.contact.s, circle_gap=sysm.contact.circle_gap,
             elem_u=np.ascontiguousarray(sysm.elem_dofs[:, :, _U_SLOTS]),
-            rail_of_wheel=RAIL_OF_WHEEL.astype(np.int64), pow_h=hermite_powers(sysm.h),
+            rail_of_wheel=sysm.contact.rail_of_wheel.astype(np.int64),
+            pow_h=hermite_powers(sysm.h),
             x0=float(self.scenario.vehicle_start_m), x_offset=sysm.vehicle.x_offset,
             h=float(sysm.h), V=float(self.scenario.speed), dt=float(self.dt),
-            k_spring=float(sysm.contact.k_spring),
+            k_spring=np.ascontiguousarray(np.broadcast_to(sysm.contact.k_spring,
+                                                          (sysm.n_wheels,)), dtype=float),
             nm=np.array([nm.a0, nm.a1, nm.a2, nm.a3, nm.a4, nm.a5, nm.a6, nm.a7]),
             predict=bool(self._predict), centre=int(sysm.contact.centre))
-        self._last_force = np.zeros(4)
-        self._last_overlap = np.zeros(4)
+        self._last_force = np.zeros(sysm.n_wheels)
+        self._last_overlap = np.zeros(sysm.n_wheels)
 
     def _setup_modal(self) -> None:
         from .modal_stepper import ModalStepper
@@ -253,23 +258,24 @@ class Simulation:
                 "mvals": mv, "cvals": cv}
 
     def _geometry(self, first_step: int, m: int):
-        """(offsets (k, n, ns), slot (4,), k): wheel gap + rail depth at every sub-spring for
+        """(offsets (k, n, ns), slot (w,), k): wheel gap + rail depth at every sub-spring for
         the first k <= m steps of the chunk, for the n wheels near a defect (wheel w's are
         offsets[:, slot[w]]; slot -1: the round-wheel gap on a smooth rail). The chunk is cut
         where a defect comes near or leaves, so that steps with round wheels on smooth rails
         are not paid for at the rate of those near a defect."""
         sysm = self.system
         con = sysm.contact
-        wheels = [i for i in range(4) if not con.wheels[i].empty]
-        rails = [i for i in range(4) if not con.rails[RAIL_OF_WHEEL[i]].empty]
-        slot = np.full(4, -1, dtype=np.int64)
+        nw = sysm.n_wheels
+        wheels = [i for i in range(nw) if not con.wheels[i].empty]
+        rails = [i for i in range(nw) if not con.rails[con.rail_of_wheel[i]].empty]
+        slot = np.full(nw, -1, dtype=np.int64)
         empty = np.zeros((1, 1, con.s.size))
         if not wheels and not rails:
             return empty, slot, m
-        R = self.scenario.vehicle.wheel_radius_m
+        R = con.R
         steps = first_step + np.arange(m)
         travel = self.scenario.speed * steps * self.dt
-        th = travel / R
+        th = sysm.rolled(travel)
         half = con.s[-1] / R
         near = {}
         for i in wheels:
@@ -278,7 +284,7 @@ class Simulation:
             xw = self.scenario.vehicle_start_m + travel + sysm.vehicle.x_offset[i]
             lo, hi = xw + con.s[0], xw + con.s[-1]
             hit = np.zeros(m, dtype=bool)
-            for d in con.rails[RAIL_OF_WHEEL[i]].defects:
+            for d in con.rails[con.rail_of_wheel[i]].defects:
                 a, b = d.extent()
                 hit |= (hi >= a) & (lo <= b)
             near[("r", i)] = hit
@@ -295,7 +301,7 @@ class Simulation:
             if sel.any():
                 off[sel, slot[i]] = con.wheel_gap_many(i, th[:k][sel])
         for i in rails:
-            rail = con.rails[RAIL_OF_WHEEL[i]]
+            rail = con.rails[con.rail_of_wheel[i]]
             xw = self.scenario.vehicle_start_m + travel[:k] + sysm.vehicle.x_offset[i]
             sel = np.flatnonzero(near[("r", i)][:k])
             if sel.size:
@@ -360,14 +366,15 @@ class Simulation:
         con = sysm.contact
         loc = (sysm.wheel_x(self.travel) - sysm.x_start(self.j0)) / sysm.h
         e = np.clip(np.floor(loc).astype(np.int64), 0, sysm.elem_dofs.shape[1] - 1)
-        element = np.zeros((4, con.s.size), dtype=np.int64)
-        xi = np.zeros((4, con.s.size))
+        nw = sysm.n_wheels
+        element = np.zeros((nw, con.s.size), dtype=np.int64)
+        xi = np.zeros((nw, con.s.size))
         element[:, con.centre] = e
         xi[:, con.centre] = 2.0 * (loc - e) - 1.0
         self.contact_state = ContactState(
             force=self._last_force.copy(), overlap_centre=self._last_overlap.copy(),
-            spring_force=np.zeros((4, con.s.size)), element=element, xi=xi,
-            u_dofs=np.zeros((4, 2, 4), dtype=np.int64), moments=np.zeros((4, 2, 4)),
+            spring_force=np.zeros((nw, con.s.size)), element=element, xi=xi,
+            u_dofs=np.zeros((nw, 2, 4), dtype=np.int64), moments=np.zeros((nw, 2, 4)),
             pow_h=self._k["pow_h"], elem_dofs=sysm.elem_dofs)
         return blocks
 

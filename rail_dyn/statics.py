@@ -1,6 +1,6 @@
 """Static equilibrium of the coupled system with the nonlinear contact (Newton's method).
 
-Unknowns: track displacements and the 10 vehicle DOFs. Residual
+Unknowns: track displacements and the vehicle DOFs (10 a truck). Residual
 ``R = [K_t u_t - F_c(u);  K_v u_v - W + G^T P(u)]``, Jacobian ``K + sum k_s g g^T`` over the
 sub-springs in contact, ``g`` the difference of the wheel and rail interpolation vectors.
 """
@@ -23,10 +23,10 @@ __all__ = ["StaticState", "solve_static"]
 class StaticState:
     u_track: np.ndarray
     u_vehicle: np.ndarray
-    contact_force: np.ndarray     # (4,) N
-    rail_deflection: np.ndarray   # (4,) m, positive down, under each wheel centre
-    wheel_displacement: np.ndarray  # (4,) m, wheel contact points
-    overlap: np.ndarray           # (4,) m at the wheel centre line
+    contact_force: np.ndarray     # (w,) N (4 a truck)
+    rail_deflection: np.ndarray   # (w,) m, positive down, under each wheel centre
+    wheel_displacement: np.ndarray  # (w,) m, wheel contact points
+    overlap: np.ndarray           # (w,) m at the wheel centre line
     iterations: int
 
 
@@ -36,13 +36,14 @@ def solve_static(system: CoupledSystem, travel: float = 0.0, j0: int | None = No
     nt = system.layout.n_dof
     veh = system.vehicle
     Kt = system.track.K
-    G = veh.contact  # (4, 10)
+    G = veh.contact  # (w, 10 k)
+    nv = G.shape[1]
     P0 = system.static_load
-    k_lin = 1.5 * P0 / system.contact.static_overlap
+    k_lin = 1.5 * system.static_loads / system.contact.static_overlap  # per wheel
     # start: vehicle on rigid springs k_lin, track at rest -> every wheel overlaps
-    u_v = np.linalg.solve(veh.K + k_lin * G.T @ G, veh.gravity)
+    u_v = np.linalg.solve(veh.K + (G.T * k_lin) @ G, veh.gravity)
     u_t = np.zeros(nt)
-    k_s = system.contact.k_spring
+    k_s = np.broadcast_to(system.contact.k_spring, (G.shape[0],))
     for it in range(1, max_iter + 1):
         cs = system.contact_at(travel, u_v, u_t, j0)
         r_t = Kt @ u_t - cs.rail_load(nt)
@@ -50,18 +51,18 @@ def solve_static(system: CoupledSystem, travel: float = 0.0, j0: int | None = No
         res = np.concatenate([r_t, r_v])
         # Jacobian: the sub-springs in contact couple wheel point and rail DOFs
         rows, cols, vals = [], [], []
-        for i in range(4):
+        for i in range(G.shape[0]):
             act = cs.active[i]
             if not act.any():
                 continue
             dofs, al = cs.point_view(i, act)  # (m, 8) each
             # vector over [track dofs..., vehicle dofs]: g = [-alpha at dofs, G_i]
-            gi = np.concatenate([-al, np.broadcast_to(G[i], (al.shape[0], 10))], 1)
-            idx = np.concatenate([dofs, np.broadcast_to(nt + np.arange(10), (al.shape[0], 10))],
+            gi = np.concatenate([-al, np.broadcast_to(G[i], (al.shape[0], nv))], 1)
+            idx = np.concatenate([dofs, np.broadcast_to(nt + np.arange(nv), (al.shape[0], nv))],
                                  1)
-            rows.append(np.repeat(idx, 18, axis=1).ravel())
-            cols.append(np.tile(idx, (1, 18)).ravel())
-            vals.append((k_s * gi[:, :, None] * gi[:, None, :]).ravel())
+            rows.append(np.repeat(idx, 8 + nv, axis=1).ravel())
+            cols.append(np.tile(idx, (1, 8 + nv)).ravel())
+            vals.append((k_s[i] * gi[:, :, None] * gi[:, None, :]).ravel())
         J = sp.bmat([[Kt, None], [None, sp.csr_matrix(veh.K)]]).tocsr()
         if rows:
             J = J + sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows),

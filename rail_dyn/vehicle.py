@@ -16,10 +16,11 @@ import numpy as np
 
 from .params import VehicleParams
 
-__all__ = ["DOF_NAMES", "VehicleMatrices", "vehicle_matrices"]
+__all__ = ["DOF_NAMES", "VehicleMatrices", "vehicle_matrices", "group_matrices", "N_DOF"]
 
 DOF_NAMES = ("u_W1", "th_W1", "u_W2", "th_W2", "u_B1", "th_B1", "u_B2", "th_B2", "u_C", "th_C")
 SIDES = (+1.0, -1.0)  # left, right: sign of the lateral arm
+N_DOF = len(DOF_NAMES)  # per truck
 
 
 @dataclass(frozen=True)
@@ -27,9 +28,14 @@ class VehicleMatrices:
     M: np.ndarray
     C: np.ndarray
     K: np.ndarray
-    gravity: np.ndarray   # (10,) weight vector, N (positive down)
-    contact: np.ndarray   # (4, 10): displacement of each wheel's contact point, WHEEL_NAMES order
-    x_offset: np.ndarray  # (4,) longitudinal position of each wheel relative to the leading axle
+    gravity: np.ndarray   # (10 k,) weight vector, N (positive down)
+    contact: np.ndarray   # (4 k, 10 k): displacement of each wheel's contact point, WHEEL_NAMES
+    #                       order truck by truck
+    x_offset: np.ndarray  # (4 k,) longitudinal position of each wheel relative to the leading axle
+
+    @property
+    def n_trucks(self) -> int:
+        return self.contact.shape[0] // 4
 
 
 def _e(i):
@@ -69,3 +75,23 @@ def vehicle_matrices(v: VehicleParams, rail_centre_distance: float) -> VehicleMa
                         _e(2) + bc * _e(3), _e(2) - bc * _e(3)])
     x_offset = np.array([0.0, 0.0, -2 * a, -2 * a])
     return VehicleMatrices(M=M, C=C, K=K, gravity=g, contact=contact, x_offset=x_offset)
+
+
+def group_matrices(parts) -> VehicleMatrices:
+    """Trucks that share the track window, each its own 10-DOF vehicle (block diagonal:
+    they interact only through the rails). ``parts``: (VehicleMatrices, offset_m) pairs,
+    offset_m the truck's leading axle relative to the group's (<= 0), leading truck first."""
+    parts = list(parts)
+    if len(parts) == 1 and parts[0][1] == 0.0:
+        return parts[0][0]
+    k = len(parts)
+    n = N_DOF * k
+    M, C, K = (np.zeros((n, n)) for _ in range(3))
+    G = np.zeros((4 * k, n))
+    for i, (vm, _) in enumerate(parts):
+        sl = slice(N_DOF * i, N_DOF * (i + 1))
+        M[sl, sl], C[sl, sl], K[sl, sl] = vm.M, vm.C, vm.K
+        G[4 * i:4 * i + 4, sl] = vm.contact
+    return VehicleMatrices(
+        M=M, C=C, K=K, gravity=np.concatenate([vm.gravity for vm, _ in parts]), contact=G,
+        x_offset=np.concatenate([vm.x_offset + off for vm, off in parts]))

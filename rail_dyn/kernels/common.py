@@ -79,22 +79,23 @@ def wheel_contact(nodal, uw, xw, e_first, s, gap, x_start, h, pow_h, k_spring, c
 
 @njit(cache=True, fastmath=True)
 def vehicle_step(uv, vv, av, force, gravity, G, veh_inv, veh_M, veh_C, nm, fv, rv):
-    """Newmark step of the 10-DOF vehicle under gravity less the contact forces."""
+    """Newmark step of the vehicles (10 DOFs a truck) under gravity less the contact forces."""
     a0, a1, a2, a3, a4, a5, a6, a7 = nm[0], nm[1], nm[2], nm[3], nm[4], nm[5], nm[6], nm[7]
-    for j in range(10):
+    nv, nw = uv.shape[0], force.shape[0]
+    for j in range(nv):
         g = gravity[j]
-        for w in range(4):
+        for w in range(nw):
             g -= G[w, j] * force[w]
         fv[j] = g
-    for i in range(10):
+    for i in range(nv):
         acc = fv[i]
-        for j in range(10):
+        for j in range(nv):
             acc += veh_M[i, j] * (a0 * uv[j] + a2 * vv[j] + a3 * av[j]) \
                 + veh_C[i, j] * (a1 * uv[j] + a4 * vv[j] + a5 * av[j])
         rv[i] = acc
-    for i in range(10):
+    for i in range(nv):
         un = 0.0
-        for j in range(10):
+        for j in range(nv):
             un += veh_inv[i, j] * rv[j]
         an = a0 * (un - uv[i]) - a2 * vv[i] - a3 * av[i]
         vv[i] += a6 * av[i] + a7 * an
@@ -107,7 +108,7 @@ def predicted_wheel(G, w, uv, vv, av, dt, predict):
     """Contact-point displacement of wheel w at the Newmark-predicted vehicle state."""
     half = 0.5 * dt * dt
     uw = 0.0
-    for j in range(10):
+    for j in range(uv.shape[0]):
         x = uv[j] + dt * vv[j] + half * av[j] if predict else uv[j]
         uw += G[w, j] * x
     return uw
@@ -116,7 +117,7 @@ def predicted_wheel(G, w, uv, vv, av, dt, predict):
 @njit(cache=True, fastmath=True)
 def record_forces(force, last_force, peak, minf):
     """The step's contact forces: last, running peak and minimum per wheel."""
-    for w in range(4):
+    for w in range(force.shape[0]):
         last_force[w] = force[w]
         if force[w] > peak[w]:
             peak[w] = force[w]
@@ -127,7 +128,7 @@ def record_forces(force, last_force, peak, minf):
 @njit(cache=True, fastmath=True)
 def record_row(step, rec_ctl, rec_step, rec_out, force, overlap, uv, vv, av):
     """At an output step (``step == rec_ctl[0]``): the contact and vehicle outputs into the
-    next row of ``rec_out`` (force 4, overlap 4, uv 10, vv 10, av 10), the step into
+    next row of ``rec_out`` (force w, overlap w, uv, vv, av: 10 a truck each), the step into
     ``rec_step``; advances ``rec_ctl`` = (next output step, interval, rows filled, whether the
     track state is recorded too). Returns the row written, -1 where this is not an output
     step. The caller copies its track state."""
@@ -135,13 +136,15 @@ def record_row(step, rec_ctl, rec_step, rec_out, force, overlap, uv, vv, av):
         return -1
     r = rec_ctl[2]
     rec_step[r] = step
-    for w in range(4):
+    nw, nv = force.shape[0], uv.shape[0]
+    for w in range(nw):
         rec_out[r, w] = force[w]
-        rec_out[r, 4 + w] = overlap[w]
-    for j in range(10):
-        rec_out[r, 8 + j] = uv[j]
-        rec_out[r, 18 + j] = vv[j]
-        rec_out[r, 28 + j] = av[j]
+        rec_out[r, nw + w] = overlap[w]
+    o = 2 * nw
+    for j in range(nv):
+        rec_out[r, o + j] = uv[j]
+        rec_out[r, o + nv + j] = vv[j]
+        rec_out[r, o + 2 * nv + j] = av[j]
     rec_ctl[2] = r + 1
     rec_ctl[0] = step + rec_ctl[1]
     return r
@@ -159,7 +162,8 @@ def record_modal(r, rec_state, er, ei, br, bi, prev_dof, prev_val, prev_n):
         rec_state[r, 3 * m + k] = bi[k]
     o = 4 * m
     nl = prev_n[0]
+    nmax = prev_dof.shape[0]
     rec_state[r, o] = nl
-    for j in range(32):
+    for j in range(nmax):
         rec_state[r, o + 1 + j] = prev_dof[j] if j < nl else -1.0
-        rec_state[r, o + 33 + j] = prev_val[j] if j < nl else 0.0
+        rec_state[r, o + 1 + nmax + j] = prev_val[j] if j < nl else 0.0

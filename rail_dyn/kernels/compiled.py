@@ -33,20 +33,21 @@ def run_steps(k_steps, step0, u, v, a, uv, vv, av, Ut, indptr, indices, mvals, c
     q = np.empty(n)
     rhs = np.empty(n)
     z = np.empty(n)
-    force = np.zeros(4)
-    load_dof = np.zeros(32, dtype=np.int64)
-    load_val = np.zeros(32)
+    nw, nv = G.shape[0], uv.shape[0]
+    force = np.zeros(nw)
+    load_dof = np.zeros(8 * nw, dtype=np.int64)
+    load_val = np.zeros(8 * nw)
     coef = np.zeros((2, 4))
     mom = np.zeros((2, 4))
     nodal = np.zeros((2, 4))
     loads = np.zeros((2, 4))
-    fv = np.empty(10)
-    rv = np.empty(10)
+    fv = np.empty(nv)
+    rv = np.empty(nv)
     for it in range(k_steps):
         step = step0 + it + 1
         travel = V * step * dt
         nl = 0
-        for w in range(4):
+        for w in range(nw):
             r = rail_of_wheel[w]
             uw = predicted_wheel(G, w, uv, vv, av, dt, predict)
             xw = x0 + travel + x_offset[w]
@@ -57,7 +58,7 @@ def run_steps(k_steps, step0, u, v, a, uv, vv, av, Ut, indptr, indices, mvals, c
                     nodal[qq, jj] = u[d] + dt * v[d] + half * a[d] if predict else u[d]
             gap = offsets[it, slot[w]] if slot[w] >= 0 else circle_gap
             fw, ov_c = wheel_contact(nodal, uw, xw, e_first, s, gap, x_start, h, pow_h,
-                                     k_spring, centre, coef, mom, loads)
+                                     k_spring[w], centre, coef, mom, loads)
             force[w] = fw
             last_overlap[w] = ov_c
             for qq in range(2):

@@ -92,7 +92,7 @@ def _wheel_rows(elem_u, rail_of_wheel, row_of, x0, travel, x_offset, s0, x_start
     left wheel's: a recomputation may round differently when a sub-spring sits exactly on an
     element boundary (it did, at x/h = 44.0: the rows then belonged to another element than
     the contact's)."""
-    for w in range(4):
+    for w in range(ef.shape[0]):
         if paired and w % 2 == 1:
             e_first = ef[w - 1]
         else:
@@ -107,8 +107,9 @@ def _wheel_rows(elem_u, rail_of_wheel, row_of, x0, travel, x_offset, s0, x_start
 def _read(Pr, Pi, rows, cr, ci, paired, n_sym, vals, anti):
     """vals[w, j]: the modal part of the predicted rail displacement at wheel w's DOF j."""
     m = cr.shape[0]
+    nw = rows.shape[0]
     if paired:
-        for ax in range(2):
+        for ax in range(nw // 2):
             wl, wr = 2 * ax, 2 * ax + 1
             _dots6(Pr, Pi, rows[wl], cr, ci, 0, n_sym, vals[wl])
             _dots6(Pr, Pi, rows[wl], cr, ci, n_sym, m, anti)
@@ -116,14 +117,14 @@ def _read(Pr, Pi, rows, cr, ci, paired, n_sym, vals, anti):
                 vals[wr, jj] = vals[wl, jj] - anti[jj]
                 vals[wl, jj] += anti[jj]
     else:
-        for w in range(4):
+        for w in range(nw):
             _dots6(Pr, Pi, rows[w], cr, ci, 0, m, vals[w])
 
 
 @njit(cache=True, fastmath=True)
 def _residual(vals, dofs, zone_of, Rz, prev_dof, prev_val, prev_n):
     """vals += the static response of the truncated modes to the last step's loads."""
-    for w in range(4):
+    for w in range(vals.shape[0]):
         for jj in range(6):
             zj = zone_of[dofs[w, jj]]
             acc = 0.0
@@ -136,24 +137,25 @@ def _residual(vals, dofs, zone_of, Rz, prev_dof, prev_val, prev_n):
 def _contacts(vals, dofs, ef, uv, vv, av, G, dt, predict, x_travel, x_offset, offsets, it,
               slot, circle_gap, s, x_start, h, pow_h, k_spring, centre, work, q, force,
               last_overlap, prev_dof, prev_val, prev_n):
-    """The four wheels' contacts on the predicted rail values ``vals`` (their elements' 6
+    """The wheels' contacts on the predicted rail values ``vals`` (their elements' 6
     u-DOFs): forces, their consistent loads q, and those loads as (prev_dof, prev_val, prev_n)
     for the next step. ``work``: (4, 2, 4) scratch (nodal values, coefficients, moments,
     loads)."""
     nodal, coef, mom, loads = work[0], work[1], work[2], work[3]
     nl = 0
-    for w in range(4):
+    nw = force.shape[0]
+    for w in range(nw):
         uw = predicted_wheel(G, w, uv, vv, av, dt, predict)
         for jj in range(4):
             nodal[0, jj] = vals[w, jj]
             nodal[1, jj] = vals[w, jj + 2]
         gap = offsets[it, slot[w]] if slot[w] >= 0 else circle_gap
         fw, ov_c = wheel_contact(nodal, uw, x_travel + x_offset[w], ef[w], s, gap, x_start, h,
-                                 pow_h, k_spring, centre, coef, mom, loads)
+                                 pow_h, k_spring[w], centre, coef, mom, loads)
         force[w] = fw
         last_overlap[w] = ov_c
         _six_loads(loads, q[w])
-    for w in range(4):
+    for w in range(nw):
         if force[w] != 0.0:
             for jj in range(6):
                 prev_dof[nl] = dofs[w, jj]
@@ -178,21 +180,22 @@ def run_steps_modal(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, n_sy
     rails (right = symmetric part - antisymmetric part) and loads both."""
     m = er.shape[0]
     n_el = elem_u.shape[1]
+    nw, nv = G.shape[0], uv.shape[0]
     cr = np.empty(m)
     ci = np.empty(m)
     nr = np.empty(m)
     ni = np.empty(m)
-    force = np.zeros(4)
+    force = np.zeros(nw)
     work = np.zeros((4, 2, 4))
-    ef = np.zeros(4, dtype=np.int64)
-    dofs = np.full((4, 6), -1, dtype=np.int64)
-    rows = np.zeros((4, 6), dtype=np.int64)
-    old_rows = np.zeros((4, 6), dtype=np.int64)
-    vals = np.zeros((4, 6))
+    ef = np.zeros(nw, dtype=np.int64)
+    dofs = np.full((nw, 6), -1, dtype=np.int64)
+    rows = np.zeros((nw, 6), dtype=np.int64)
+    old_rows = np.zeros((nw, 6), dtype=np.int64)
+    vals = np.zeros((nw, 6))
     anti = np.zeros(6)
-    q = np.zeros((4, 6))
-    fv = np.empty(10)
-    rv = np.empty(10)
+    q = np.zeros((nw, 6))
+    fv = np.empty(nv)
+    rv = np.empty(nv)
     # the first step's c = pred eta + pred_b b_n and its predicted displacements
     _update(er, ei, br, bi, nr, ni, lam_r, lam_i, mu_r, mu_i, pred_r, pred_i, predb_r,
             predb_i, cr, ci, False)
@@ -212,7 +215,7 @@ def run_steps_modal(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, n_sy
         _wheel_rows(elem_u, rail_of_wheel, row_of, x0, V * (step + 1) * dt, x_offset,
                     s[0], x_start, h, n_el, paired, ef, dofs, rows)
         if paired:
-            for ax in range(2):
+            for ax in range(nw // 2):
                 wl, wr = 2 * ax, 2 * ax + 1
                 for jj in range(6):
                     anti[jj] = q[wl, jj] + q[wr, jj]
@@ -221,7 +224,7 @@ def run_steps_modal(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, n_sy
                     anti[jj] = q[wl, jj] - q[wr, jj]
                 _axpy6(Pr, Pi, old_rows[wl], anti, n_sym, m, nr, ni)
         else:
-            for w in range(4):
+            for w in range(nw):
                 if force[w] != 0.0:
                     _axpy6(Pr, Pi, old_rows[w], q[w], 0, m, nr, ni)
         _update(er, ei, br, bi, nr, ni, lam_r, lam_i, mu_r, mu_i, pred_r, pred_i, predb_r,

@@ -166,8 +166,9 @@ def run_steps_block(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, k_mi
     m = er.shape[0]
     N = W0.shape[0]
     n_el = elem_u.shape[1]
-    R = 12 if paired else 24
-    n_row_wheels = 2 if paired else 4
+    nw, nv = G.shape[0], uv.shape[0]
+    R = 3 * nw if paired else 6 * nw   # rows read and loaded: 6 a wheel (or a paired axle)
+    n_row_wheels = nw // 2 if paired else nw
     m0, m1 = k_mid, m - k_mid
     zr = np.empty(m)
     zi = np.empty(m)
@@ -188,15 +189,15 @@ def run_steps_block(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, k_mi
     y1 = np.zeros((2, R))
     f = np.zeros((2, R))
     brow = np.zeros(R, dtype=np.int64)
-    force = np.zeros(4)
+    force = np.zeros(nw)
     work = np.zeros((4, 2, 4))
-    ef = np.zeros(4, dtype=np.int64)
-    dofs = np.full((4, 6), -1, dtype=np.int64)
-    rows = np.zeros((4, 6), dtype=np.int64)
-    vals = np.zeros((4, 6))
-    q = np.zeros((4, 6))
-    fv = np.empty(10)
-    rv = np.empty(10)
+    ef = np.zeros(nw, dtype=np.int64)
+    dofs = np.full((nw, 6), -1, dtype=np.int64)
+    rows = np.zeros((nw, 6), dtype=np.int64)
+    vals = np.zeros((nw, 6))
+    q = np.zeros((nw, 6))
+    fv = np.empty(nv)
+    rv = np.empty(nv)
     it = 0
     while it < k_steps:
         # the block: steps with the same elements under the wheels (at most N)
@@ -206,7 +207,7 @@ def run_steps_block(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, k_mi
         while L < N and it + L < k_steps and (rec_ctl[3] == 0 or step0 + it + L != rec_ctl[0]):
             travel_next = V * (step0 + it + L + 1) * dt
             same = True
-            for w in range(4):
+            for w in range(nw):
                 if paired and w % 2 == 1:
                     continue
                 if first_element(x0 + travel_next + x_offset[w], s[0], x_start, h,
@@ -250,13 +251,13 @@ def run_steps_block(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, k_mi
                     y[0, r] = Y0[t - 2, r] + acc[0, t * R + r]
                     y[1, r] = Y1[t - 2, r] + acc[1, t * R + r]
             if paired:
-                for ax in range(2):
+                for ax in range(nw // 2):
                     for jj in range(6):
                         a, b = y[0, 6 * ax + jj], y[1, 6 * ax + jj]
                         vals[2 * ax, jj] = a + b
                         vals[2 * ax + 1, jj] = a - b
             else:
-                for w in range(4):
+                for w in range(nw):
                     for jj in range(6):
                         vals[w, jj] = y[0, 6 * w + jj] + y[1, 6 * w + jj]
             if use_residual:
@@ -266,13 +267,13 @@ def run_steps_block(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, k_mi
                       centre, work, q, force, last_overlap, prev_dof, prev_val, prev_n)
             # the parts' inputs, stored for the block's end, and pushed to the later steps
             if paired:
-                for ax in range(2):
+                for ax in range(nw // 2):
                     for jj in range(6):
                         a, b = q[2 * ax, jj], q[2 * ax + 1, jj]
                         f[0, 6 * ax + jj] = a + b
                         f[1, 6 * ax + jj] = a - b
             else:
-                for w in range(4):
+                for w in range(nw):
                     for jj in range(6):
                         f[0, 6 * w + jj] = q[w, jj]
                         f[1, 6 * w + jj] = q[w, jj]
