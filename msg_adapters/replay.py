@@ -7,11 +7,11 @@ from pathlib import Path
 import numpy as np
 
 from .bag import BagError, bag_topics, read_bag
-from .topics import CRIBS, SLEEPERS, WHEELS
+from .topics import AEI, CRIBS, SLEEPERS, TRUTH_WHEELS, WHEELS
 from .typestore import deserialize
 
 __all__ = ["seat_forces", "crib_loads", "contact_forces", "namespace_of", "joint_efforts",
-           "imu_accel_down"]
+           "imu_accel_down", "is_train_bag", "train_truth", "aei_events"]
 
 
 def _t(stamp) -> float:
@@ -19,12 +19,15 @@ def _t(stamp) -> float:
 
 
 def namespace_of(bag_dir: str | Path) -> str:
-    """The simulator namespace of a bag: the prefix of its wheels/... topics (from the bag's
-    summary: no message is read)."""
+    """The simulator namespace of a bag: the prefix of its wheels/... topics, or a train's
+    wayside/truth/... (from the bag's summary: no message is read)."""
     seen = bag_topics(bag_dir)
     for topic in seen:
         if "/wheels/" in topic and topic.endswith("/contact_force"):
             return topic.split("/wheels/")[0]
+    for topic in seen:
+        if topic.endswith("/" + TRUTH_WHEELS):
+            return topic[:-len(TRUTH_WHEELS) - 1]
     listed = ", ".join(seen[:5]) + (", ..." if len(seen) > 5 else "")
     raise BagError(f"{bag_dir}: not a rail_dyn bag (no <namespace>/wheels/<wheel>/contact_force "
                    f"topic; it has {listed or 'no messages'}); record one with `rail-dyn run "
@@ -99,3 +102,29 @@ def imu_accel_down(bag_dir: str | Path, sensor_names, namespace: str | None = No
         for s, v in series[name].items():
             out[index[s], j] = v
     return np.array(stamps) * 1e-9, out
+
+
+def is_train_bag(bag_dir: str | Path) -> bool:
+    """Whether the bag holds a train's passage (its truth topic, no wheel topics)."""
+    return any(t.endswith("/" + TRUTH_WHEELS) for t in bag_topics(bag_dir))
+
+
+def _statuses(bag_dir, relative, namespace):
+    ns = namespace if namespace is not None else namespace_of(bag_dir)
+    out = []
+    for m in read_bag(bag_dir, topics=[f"{ns}/{relative}"]):
+        arr = deserialize("diagnostic_msgs/msg/DiagnosticArray", m.data)
+        for st in arr.status:
+            out.append((_t(arr.header.stamp), st.name, {kv.key: kv.value for kv in st.values}))
+    return out
+
+
+def train_truth(bag_dir: str | Path, namespace: str | None = None) -> dict[str, dict]:
+    """{car/axle/side: values} of a train bag's ``wayside/truth/wheels`` (true_peak_n,
+    nominal_n, ... as strings)."""
+    return {name: vals for _, name, vals in _statuses(bag_dir, TRUTH_WHEELS, namespace)}
+
+
+def aei_events(bag_dir: str | Path, namespace: str | None = None) -> list[dict]:
+    """The AEI reader's events of a train bag in order, each with its ``stamp_s``."""
+    return [dict(vals, stamp_s=t) for t, _, vals in _statuses(bag_dir, AEI, namespace)]

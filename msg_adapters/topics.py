@@ -8,13 +8,22 @@ from dataclasses import dataclass
 from .qos import CLOCK_QOS, Qos, reliable
 
 __all__ = ["Topic", "simulator_topics", "resolve", "namespace_problem", "WHEELS", "IMPACTS",
-           "DIAGNOSTICS", "SLEEPERS", "CRIBS", "impacts_topic", "INPUT_DEPTH", "SUBSCRIBER_DEPTH"]
+           "DIAGNOSTICS", "SLEEPERS", "CRIBS", "impacts_topic", "INPUT_DEPTH", "SUBSCRIBER_DEPTH",
+           "TRUTH_FORCES", "TRUTH_WHEELS", "AEI"]
 
 WHEELS = ("w1_left", "w1_right", "w2_left", "w2_right")
 DIAGNOSTICS = "diagnostics"
 SLEEPERS = "wayside/sleepers"
 CRIBS = "wayside/cribs"
 IMPACTS = "wayside/impacts"
+#: a train's truth, without a topic a wheel (issue 12): the contact forces of the wheels
+#: simulated at each sample (JointState, names car/axle/side, effort N, position chainage m)
+TRUTH_FORCES = "wayside/truth/contact_forces"
+#: each wheel's passage over the zone as the simulator computed it (DiagnosticArray, a status
+#: a wheel named car/axle/side), once its group of trucks has passed
+TRUTH_WHEELS = "wayside/truth/wheels"
+#: what an AEI tag reader gives: train start and end, each car as it reaches the site
+AEI = "wayside/aei"
 #: publishers' depth (reliable KEEP_LAST, ros2-notes: "deep enough"): one simulated second of
 #: 10 kHz samples, so a subscriber may fall that far behind the simulator, which publishes
 #: faster than a Python callback a message takes them, before it loses the oldest (1000 lost
@@ -59,14 +68,22 @@ def impacts_topic(namespace: str) -> Topic:
                  Qos(reliability="reliable", durability="transient_local", depth=100))
 
 
-def simulator_topics(namespace: str, rail_sensors, sleeper_sensors, crib_sensors=()
-                     ) -> dict[str, Topic]:
-    """Key -> Topic for the simulator's outputs; keys are the relative names."""
+def simulator_topics(namespace: str, rail_sensors, sleeper_sensors, crib_sensors=(),
+                     train: bool = False) -> dict[str, Topic]:
+    """Key -> Topic for the simulator's outputs; keys are the relative names. A train
+    (``train``) has the truth and AEI topics instead of a contact-force topic a wheel."""
     t = {"/clock": Topic("/clock", "rosgraph_msgs/msg/Clock", CLOCK_QOS)}
-    for w in WHEELS:
+    for w in ([] if train else WHEELS):
         rel = f"wheels/{w}/contact_force"
         t[rel] = Topic(resolve(namespace, rel), "geometry_msgs/msg/WrenchStamped",
                        reliable(INPUT_DEPTH))
+    if train:
+        t[TRUTH_FORCES] = Topic(resolve(namespace, TRUTH_FORCES), "sensor_msgs/msg/JointState",
+                                reliable(INPUT_DEPTH))
+        for rel in (TRUTH_WHEELS, AEI):  # late joiners get the whole train's so far
+            t[rel] = Topic(resolve(namespace, rel), "diagnostic_msgs/msg/DiagnosticArray",
+                           Qos(reliability="reliable", durability="transient_local",
+                               depth=1000))
     for s in list(rail_sensors) + [c.name for c in crib_sensors]:
         rel = f"wayside/{s}/imu/data_raw"
         t[rel] = Topic(resolve(namespace, rel), "sensor_msgs/msg/Imu", reliable(INPUT_DEPTH))

@@ -101,13 +101,14 @@ def cmd_run(args) -> int:
     """The service core without ROS: the same messages the node publishes, into a bag."""
     from msg_adapters.bag import BagWriter
 
-    from .sim_service import SimulatorService, StopOnSignal
+    from .sim_service import StopOnSignal
+    from .train_service import service_for
     sc = load_scenario(args.scenario, parse_sets(args.set))
     if args.out is None and args.transport != "dds":
         raise RailDynError("--out BAG_DIR is required (or --transport dds to publish live)")
     bag = BagWriter(args.out) if args.out else None  # refuses an existing one before set-up
-    svc = SimulatorService(sc, namespace=args.namespace, output_rate_hz=args.rate,
-                           wall_clock_diagnostics=args.wall_clock_diagnostics)
+    svc = service_for(sc, namespace=args.namespace, output_rate_hz=args.rate,
+                      wall_clock_diagnostics=args.wall_clock_diagnostics)
     sinks = []
     if bag is not None:
         sinks.append(bag)
@@ -119,17 +120,22 @@ def cmd_run(args) -> int:
               flush=True)
 
     stop = StopOnSignal()  # Ctrl-C / SIGTERM: stop at the next sample, close the bag
-    print(f"{sc.name}: V = {sc.speed_kmh:g} km/h, dt = {svc.sim.dt:.4g} s, outputs every "
-          f"{svc.every} steps ({1 / (svc.every * svc.sim.dt):,.0f} Hz), {len(svc.topics)} topics"
-          f" -> {args.out or ''} {'(live over DDS)' if args.transport == 'dds' else ''}",
-          flush=True)
+    what = ""
+    if sc.train is not None:
+        p = svc.passage
+        what = (f", train {svc.train.name}: {svc.train.n_cars} cars, {4 * svc.train.n_cars} "
+                f"axles in {len(p.groups)} groups of trucks")
+    print(f"{sc.name}: V = {sc.speed_kmh:g} km/h, dt = {sc.dt:.4g} s, outputs every "
+          f"{svc.every} steps ({1 / (svc.every * sc.dt):,.0f} Hz), {len(svc.topics)} topics"
+          f"{what} -> {args.out or ''} "
+          f"{'(live over DDS)' if args.transport == 'dds' else ''}", flush=True)
     progress = Progress("  running", sys.stderr.isatty() or args.progress)
     try:
         summ = svc.run(sinks, pace=args.pace, progress=progress, should_stop=stop)
     except KeyboardInterrupt:  # a second signal: stopped at once
         what = (f"bag closed in {args.out} (if it ends short of its last messages, "
                 f"`rail-dyn recover` rewrites it complete)" if bag else "stopped")
-        print(f"\ninterrupted again at t = {svc.sim.t:.6f} s: {what}", file=sys.stderr)
+        print(f"\ninterrupted again: {what}", file=sys.stderr)
         return 130
     if summ.stopped_early:
         what = (f"bag closed and complete ({bag.message_count} messages) in {args.out}"
@@ -139,8 +145,13 @@ def cmd_run(args) -> int:
     print(f"  {summ.steps} steps, {summ.sim_time_s:.4f} s simulated in {summ.wall_s:.1f} s "
           f"({summ.steps_per_second:,.0f} steps/s, real-time factor "
           f"{summ.sim_time_s / summ.wall_s:.3g}); {summ.messages} messages")
-    for name, pk in zip(WHEEL_NAMES, summ.peak_contact_force_n):
-        print(f"  {name:9s} peak contact force {pk / 1e3:7.1f} kN")
+    if sc.train is not None:
+        worst = sorted(svc.truths, key=lambda w: -w.peak_n)[:3]
+        print(f"  {len(svc.truths)} wheels passed; largest true peaks: " + ", ".join(
+            f"{w.key} {w.peak_n / 1e3:.1f} kN ({w.ratio:.2f}x)" for w in worst))
+    else:
+        for name, pk in zip(WHEEL_NAMES, summ.peak_contact_force_n):
+            print(f"  {name:9s} peak contact force {pk / 1e3:7.1f} kN")
     if args.out:
         print(f"  wrote {args.out}")
     return 0
@@ -152,7 +163,10 @@ def cmd_detect(args) -> int:
 
     from .detector_plugins import detector_spec
     from .impact_detector import DetectorParams
-    from .wayside_replay import LEVELS, confusion, replay, score
+    from msg_adapters.replay import is_train_bag
+
+    from .wayside_replay import LEVELS, confusion, replay, score, train_summary
+    train = False
     spec = detector_spec(args.detector, parse_sets(args.param))  # before any work
     # the built-in's parameters also set the feed's presence level and quiet gap
     params = spec.params if isinstance(spec.params, DetectorParams) else DetectorParams()
@@ -182,6 +196,7 @@ def cmd_detect(args) -> int:
         except (ValueError, KeyError):
             rows = score_free(passages)
         source, ncribs = args.bag, len(det.names)
+        train = is_train_bag(args.bag)
     status = 130 if interrupted else 0
     if args.json:  # strict JSON: a value a detector left undefined (NaN) is null
         clean = [{k: (None if isinstance(v, float) and not math.isfinite(v) else v)
@@ -189,22 +204,47 @@ def cmd_detect(args) -> int:
         report = {"source": str(source), "detector": spec.name, "passages": clean}
         if any("true_level" in r for r in rows):
             report["confusion"] = confusion(rows)
+        if train:
+            report["train"] = train_summary(rows)
         print(json.dumps(report, indent=2, allow_nan=False))
         return status
     print(f"{source}: {len(rows)} wheel passages over {ncribs} crib circuits")
-    print(f"  {'wheel':7s} {'side':5s} {'level':5s} {'peak kN':>8s} {'nominal':>8s} "
+    name_w = 12 if train else 7
+    print(f"  {'wheel':{name_w}s} {'side':5s} {'level':6s} {'peak kN':>8s} {'nominal':>8s} "
           f"{'ratio':>6s} {'km/h':>6s} {'true peak':>10s} {'error':>7s} {'true':>5s}")
     for r in rows:
+        if r["level"] == "MISSED":
+            print(f"  {r['key']:{name_w}s} {r['side']:5s} MISSED {'':42s}"
+                  f"{r['true_peak_kn']:10.1f} {'':8s}{r['true_level']:>5s}")
+            continue
         tail = (f" {r['true_peak_kn']:10.1f} {r['error_pct']:+6.1f}% {r['true_level']:>5s}"
                 if "true_peak_kn" in r else "")
-        print(f"  {r['wheel']:7s} {r['side']:5s} {r['level']:5s} {r['peak_kn']:8.1f} "
-              f"{r['nominal_kn']:8.1f} {r['impact_ratio']:6.2f} {r['speed_kmh']:6.1f}{tail}")
+        print(f"  {r.get('key', r['wheel']):{name_w}s} {r['side']:5s} {r['level']:6s} "
+              f"{r['peak_kn']:8.1f} {r['nominal_kn']:8.1f} {r['impact_ratio']:6.2f} "
+              f"{r['speed_kmh']:6.1f}{tail}")
     if any("true_level" in r for r in rows):  # rows: the level the true peak deserves
         table = confusion(rows)
-        print(f"  levels, true (rows) x detected: {'':4s}" + "".join(f"{d:>6s}" for d in LEVELS))
+        cols = list(next(iter(table.values())))
+        print(f"  levels, true (rows) x detected: {'':4s}" + "".join(f"{d:>7s}" for d in cols))
         for t in LEVELS:
-            print(f"  {'':32s}{t:>6s}" + "".join(f"{table[t][d]:6d}" for d in LEVELS))
-    if args.plots and not args.live:
+            print(f"  {'':32s}{t:>6s}" + "".join(f"{table[t][d]:7d}" for d in cols))
+    if train:
+        summ = train_summary(rows)
+        lv = ", ".join(f"{k} {v}" for k, v in summ["levels"].items() if v)
+        e = summ["error"]
+        print(f"  train: {summ['wheels']} wheels; detected levels: {lv}; error detected/true "
+              f"{e.get('mean_pct', math.nan):+.1f} % mean, {e.get('std_pct', math.nan):.1f} % "
+              f"std over {e['n']} wheels")
+        print("  worst: " + ", ".join(f"{w['key']} {w['peak_kn']:.1f} kN ({w['level']})"
+                                      for w in summ["worst"][:5]))
+    if args.plots and not args.live and train:
+        from .plots import plot_train
+        out = Path(args.plots)
+        out.mkdir(parents=True, exist_ok=True)
+        p = plot_train(rows, out / "train_wheels.png", params.warn_n, params.error_n,
+                       f"{Path(args.bag).name}: true and detected peak per wheel")
+        print(f"  wrote {p}")
+    elif args.plots and not args.live:
         from msg_adapters.replay import contact_forces
 
         from .plots import plot_wayside

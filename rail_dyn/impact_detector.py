@@ -32,8 +32,11 @@ class DetectorParams:
                            source="AAR; FRA Safety Advisory 2023-04: 90 kips (400 kN)")
     ratio_warn: float = param(3.0, gt=1, unit="-", doc="impact ratio (peak / nominal) for WARN",
                               source="a common flawed-wheel criterion (Europe)")
-    presence_n: float = param(30e3, gt=0, unit="N", doc="crib load above which a wheel is taken "
-                              "to be in the crib")
+    presence_n: float = param(10e3, gt=0, unit="N", doc="crib load above which a wheel is taken "
+                              "to be in the crib",
+                              source="below an empty 286k freight car's wheel (49,400 lb "
+                                     "light weight: 27 kN a wheel; issue 12: was 30 kN, which "
+                                     "lost empty cars and shifted the axle count)")
     gain: float = param(1.0, gt=0, unit="-", doc="calibration gain on the crib loads (static "
                         "calibration, AAR S-6101)")
     segment_mass_kg: float = param(20.5, ge=0, unit="kg", doc="rail mass between a crib's "

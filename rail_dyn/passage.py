@@ -365,7 +365,7 @@ def plan_passage(scenario: Scenario, train: Train, every: int, *,
         starts.append(k0)
         counts.append(max(every, k1 - k0))
     steps = max(k + n for k, n in zip(starts, counts))
-    need = steps * step_m
+    need = max(site[1] + tail_m - (sc.vehicle_start_m + g.lead_m - g.span_m) for g in groups)
     if sc.distance_m + 1e-9 < need:
         raise ScenarioError(
             f"distance_m: got {sc.distance_m:g}; allowed: >= {need:.2f} m for train "

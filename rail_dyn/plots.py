@@ -9,7 +9,8 @@ import numpy as np
 from .outputs import Result
 from .params import WHEEL_NAMES
 
-__all__ = ["plot_contact_forces", "plot_wheel_response", "plot_sleeper_response", "plot_all"]
+__all__ = ["plot_contact_forces", "plot_wheel_response", "plot_sleeper_response", "plot_all",
+           "plot_train"]
 
 
 def _plt():
@@ -125,4 +126,53 @@ def plot_wayside(t, crib_load, names, passages, truth_t, truth, path: Path,
     axes[0].set_title("Wayside detector: crib-circuit loads (colour), true contact forces (grey),"
                       " detected peaks (dots), WARN level (dashed)", fontsize=9)
     axes[1].set_xlabel("simulated time (s)")
+    return _finish(fig, path)
+
+
+def plot_train(rows: list, path: Path, warn_n: float, error_n: float, title: str = "") -> Path:
+    """A train's wheels in order (car, axle, side): true and detected peak per wheel, the
+    AAR/FRA levels marked, and the histogram of the detector's error (``rail-dyn detect``'s
+    train rows, ``wayside_replay.score_train``)."""
+    plt = _plt()
+    rows = [r for r in rows if "true_peak_kn" in r]
+    fig, (ax, hx) = plt.subplots(2, 1, figsize=(11, 7),
+                                 gridspec_kw={"height_ratios": [2.2, 1]})
+    x = np.arange(len(rows))
+    true = np.array([r["true_peak_kn"] for r in rows])
+    det = np.array([r.get("peak_kn", np.nan) for r in rows])
+    left = np.array([r["side"] == "left" for r in rows])
+    ax.plot(x, true, "k.", ms=3, label="true peak (simulator, crib zone)")
+    ax.plot(x[left], det[left], "o", mfc="none", ms=4, color="tab:blue",
+            label="detected, left")
+    ax.plot(x[~left], det[~left], "s", mfc="none", ms=4, color="tab:orange",
+            label="detected, right")
+    missed = np.array([r["level"] == "MISSED" for r in rows])
+    if missed.any():
+        ax.plot(x[missed], true[missed], "rx", ms=6, label="missed by the detector")
+    marks = ((warn_n, "WARN", "tab:olive"), (error_n, "ERROR", "tab:red"))
+    for lvl, name, c in marks:
+        ax.axhline(lvl / 1e3, color=c, lw=0.8, ls="--")
+        ax.text(x[-1] if x.size else 0, lvl / 1e3, f"{name} {lvl / 4448.2216:.0f} kips",
+                color=c, va="bottom",
+                ha="right", fontsize=8)
+    cars = np.array([r.get("car", 0) for r in rows])
+    starts = np.flatnonzero(np.diff(cars)) + 1
+    for s in starts:
+        ax.axvline(s - 0.5, color="0.85", lw=0.5)
+    step = max(1, len(starts) // 20)
+    ticks = np.concatenate([[0], starts])[::step]
+    ax.set_xticks(ticks, [str(cars[t]) for t in ticks], fontsize=7)
+    ax.set_xlabel("car (wheels in order: axle 1-4, left and right)")
+    ax.set_ylabel("peak wheel load (kN)")
+    ax.set_title(title or "Wheel impact loads along the train")
+    ax.legend(fontsize=8, loc="upper left")
+    ax.grid(alpha=0.3)
+    err = np.array([r["error_pct"] for r in rows if "error_pct" in r])
+    if err.size:
+        hx.hist(err, bins=min(60, max(10, err.size // 8)), color="0.4")
+        hx.axvline(0, color="k", lw=0.6)
+        hx.set_title(f"detected / true - 1 over {err.size} wheels: mean {err.mean():+.1f} %, "
+                     f"std {err.std():.1f} %", fontsize=9)
+    hx.set_xlabel("detector error (%)")
+    hx.set_ylabel("wheels")
     return _finish(fig, path)

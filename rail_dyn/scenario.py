@@ -95,6 +95,19 @@ class Scenario:
     output: OutputParams = param(default_factory=OutputParams, doc="outputs")
     defects: tuple = param((), doc="wheel and rail defects (list of mappings with 'type')")
     sensors: tuple = param((), doc="wayside sensors (list of mappings with 'kind')")
+    train: Optional[str] = param(None, doc="a whole train past the site instead of the one "
+                                 "truck: a built-in train (rail_dyn/trains: short_mixed_5, "
+                                 "unit_train_100) or a train YAML file; vehicle_start_m is "
+                                 "then its leading axle's chainage at t=0, distance_m must "
+                                 "carry its last axle past the sensors, and wheel defects "
+                                 "are the train's (car/axle/side)")
+
+    def load_train(self):
+        """The scenario's :class:`~rail_dyn.consist.Train` (None without one)."""
+        if self.train is None:
+            return None
+        from .consist import load_train
+        return load_train(self.train)
 
     # ---- derived values
     @property
@@ -163,6 +176,9 @@ class Scenario:
         return max(0.03, longest / 2 + 0.02)
 
     def check(self, path: str = "") -> None:
+        if self.train is not None:
+            from .passage import plan_passage  # (it imports the stepping)
+            plan_passage(self, self.load_train(), 1)
         R = self.vehicle.wheel_radius_m
         circ = 2 * math.pi * R
         sp = self.track.sleeper.spacing_m
@@ -307,10 +323,14 @@ def scenario_from_mapping(data: Mapping[str, Any]) -> Scenario:
         raise ScenarioError(f"defects: got {defects!r}; expected a list of defects")
     if not isinstance(sensors, list):
         raise ScenarioError(f"sensors: got {sensors!r}; expected a list of sensors")
+    train = data.pop("train", None)  # checked with the sensors and defects (below)
+    if train is not None and not isinstance(train, str):
+        raise ScenarioError(f"train: got {train!r}; allowed: a built-in train name or a "
+                            f"train YAML path")
     base = build(Scenario, data)
     parsed = tuple(parse_defect(d, f"defects[{i}]") for i, d in enumerate(defects))
     sens = tuple(build(Sensor, s, f"sensors[{i}]") for i, s in enumerate(sensors))
-    sc = replace(base, defects=parsed, sensors=sens)
+    sc = replace(base, defects=parsed, sensors=sens, train=train)
     sc.check()
     return sc
 

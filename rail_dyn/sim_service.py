@@ -27,7 +27,7 @@ from .scenario import Scenario
 from .simulation import Simulation, as_block
 
 __all__ = ["SimulatorService", "RunSummary", "StopOnSignal", "sleeper_channel_names",
-           "service_topics"]
+           "service_topics", "SiteEncoders"]
 
 
 class StopOnSignal:
@@ -60,7 +60,45 @@ def service_topics(scenario: Scenario, namespace: str = "rail_dyn") -> dict[str,
     by_kind = {k: [s for s in scenario.sensors if s.kind == k]
                for k in ("rail", "sleeper", "crib")}
     return simulator_topics(namespace, [s.name for s in by_kind["rail"]], by_kind["sleeper"],
-                            by_kind["crib"])
+                            by_kind["crib"], train=scenario.train is not None)
+
+
+class SiteEncoders:
+    """The wayside sensors' messages of a block of samples: an IMU a rail or crib
+    accelerometer, the sleepers' and the cribs' JointStates (shared by the one-truck service
+    and the train's, ``train_service.py``)."""
+
+    def __init__(self, scenario: Scenario, topics: dict):
+        self.topics = topics
+        self.rail_sensors = [s for s in scenario.sensors if s.kind == "rail"]
+        self.sleeper_sensors = [s for s in scenario.sensors if s.kind == "sleeper"]
+        self.crib_sensors = [s for s in scenario.sensors if s.kind == "crib"]
+        self.imus = [(s, topics[f"wayside/{s.name}/imu/data_raw"], cdr.imu_accel(s.name))
+                     for s in self.rail_sensors + self.crib_sensors]
+        self.sleepers = cdr.joint_state("track", sleeper_channel_names(self.sleeper_sensors))
+        self.cribs = cdr.joint_state("track", [s.name for s in self.crib_sensors], False,
+                                     False)
+
+    def messages(self, block: dict, ns: np.ndarray) -> list:
+        """(topic, S messages, which samples carry one: None for all) per sensor topic."""
+        out = []
+        for s, topic, e in self.imus:
+            acc = block[f"sensor.{s.name}.acceleration"]
+            have = ~np.isnan(acc)  # no reading while the sensor is outside the window
+            out.append((topic, e.many(ns, -acc), None if have.all() else have))  # z up
+        if self.sleeper_sensors:
+            # z up: displacement and velocity negated, force compression positive
+            pos = np.concatenate([-block[f"sensor.{s.name}.displacement"]
+                                  for s in self.sleeper_sensors], 1)
+            vel = np.concatenate([-block[f"sensor.{s.name}.velocity"]
+                                  for s in self.sleeper_sensors], 1)
+            eff = np.concatenate([block[f"sensor.{s.name}.force"]
+                                  for s in self.sleeper_sensors], 1)
+            out.append((self.topics[SLEEPERS], self.sleepers.many(ns, pos, vel, eff), None))
+        if self.crib_sensors:  # effort: load on the rail between the crib's gauges, N
+            eff = np.stack([block[f"sensor.{s.name}.force"] for s in self.crib_sensors], 1)
+            out.append((self.topics[CRIBS], self.cribs.many(ns, None, None, eff), None))
+        return out
 
 
 @dataclass
@@ -114,12 +152,8 @@ class SimulatorService:
         self.sleeper_names = sleeper_channel_names(self.sleeper_sensors)
         self._encoders = {
             "wheels": [(self.topics[f"wheels/{w}/contact_force"], cdr.wrench_stamped(
-                f"{w}_contact")) for w in WHEELS],
-            "imus": [(s, self.topics[f"wayside/{s.name}/imu/data_raw"], cdr.imu_accel(s.name))
-                     for s in self.rail_sensors + self.crib_sensors],
-            "sleepers": cdr.joint_state("track", self.sleeper_names),
-            "cribs": cdr.joint_state("track", [s.name for s in self.crib_sensors], False,
-                                     False)}
+                f"{w}_contact")) for w in WHEELS]}
+        self._site = SiteEncoders(scenario, self.topics)
         self._t0 = time.monotonic()
 
     @property
@@ -141,23 +175,7 @@ class SimulatorService:
         force = block["contact_force"]
         for i, (topic, e) in enumerate(enc["wheels"]):
             out.append((topic, e.many(ns, force[:, i]), None))
-        for s, topic, e in enc["imus"]:
-            acc = block[f"sensor.{s.name}.acceleration"]
-            have = ~np.isnan(acc)  # no reading while the sensor is outside the window
-            out.append((topic, e.many(ns, -acc), None if have.all() else have))  # z up
-        if self.sleeper_sensors:
-            # z up: displacement and velocity negated, force compression positive
-            pos = np.concatenate([-block[f"sensor.{s.name}.displacement"]
-                                  for s in self.sleeper_sensors], 1)
-            vel = np.concatenate([-block[f"sensor.{s.name}.velocity"]
-                                  for s in self.sleeper_sensors], 1)
-            eff = np.concatenate([block[f"sensor.{s.name}.force"]
-                                  for s in self.sleeper_sensors], 1)
-            out.append((self.topics[SLEEPERS], enc["sleepers"].many(ns, pos, vel, eff), None))
-        if self.crib_sensors:  # effort: load on the rail between the crib's gauges, N
-            eff = np.stack([block[f"sensor.{s.name}.force"] for s in self.crib_sensors], 1)
-            out.append((self.topics[CRIBS], enc["cribs"].many(ns, None, None, eff), None))
-        return out
+        return out + self._site.messages(block, ns)
 
     def sample_messages(self, sample: dict) -> list[tuple[Topic, bytes]]:
         """The messages of one output sample (``Simulation.sample``), in publishing order."""

@@ -12,12 +12,14 @@ from typing import Optional
 
 import numpy as np
 
-from msg_adapters.replay import contact_forces, crib_loads, imu_accel_down
+from msg_adapters.replay import (aei_events, contact_forces, crib_loads, imu_accel_down,
+                                 is_train_bag, train_truth)
 
 from .impact_detector import DetectorParams, StreamingDetector, WheelPassage
 from .params import WHEEL_NAMES
 
-__all__ = ["replay", "score", "Replayed", "true_level", "confusion", "LEVELS"]
+__all__ = ["replay", "score", "Replayed", "true_level", "confusion", "LEVELS", "score_train",
+           "train_summary"]
 
 LEVELS = ("OK", "WARN", "ERROR")
 
@@ -32,7 +34,8 @@ def true_level(peak_n: float, params: Optional[DetectorParams] = None) -> str:
 
 def confusion(rows: list[dict]) -> dict:
     """{true level: {detected level: count}} over the scored rows (those with a truth)."""
-    table = {t: {d: 0 for d in LEVELS} for t in LEVELS}
+    cols = LEVELS + (("MISSED",) if any(r["level"] == "MISSED" for r in rows) else ())
+    table = {t: {d: 0 for d in cols} for t in LEVELS}
     for r in rows:
         if "true_level" in r:
             table[r["true_level"]][r["level"]] += 1
@@ -79,7 +82,10 @@ def score(bag_dir: str | Path, passages: list[WheelPassage], rep: Replayed,
           ) -> list[dict]:
     """Per passage: the true peak contact force of that wheel while it was in the zone (its
     side's cribs loaded above ``rep.presence_n``, +-20 ms), whatever the detector, and the
-    level that peak deserves (:func:`true_level` with ``levels``' thresholds)."""
+    level that peak deserves (:func:`true_level` with ``levels``' thresholds). A train's
+    bag: :func:`score_train`."""
+    if is_train_bag(bag_dir):
+        return score_train(bag_dir, passages, namespace, levels)
     tt, truth = contact_forces(bag_dir, namespace)
     rows = []
     for w in passages:
@@ -98,3 +104,60 @@ def score(bag_dir: str | Path, passages: list[WheelPassage], rep: Replayed,
             row["true_level"] = true_level(row["true_peak_kn"] * 1e3, levels)
         rows.append(row)
     return rows
+
+
+def score_train(bag_dir: str | Path, passages: list[WheelPassage],
+                namespace: Optional[str] = None, levels: Optional[DetectorParams] = None
+                ) -> list[dict]:
+    """A train's passages, each named ``car/axle/side`` from the AEI reader's consist (the
+    k-th wheel a rail's cribs saw is the train's k-th axle on that rail, 4 axles a car),
+    scored against the simulator's truth of that wheel (``wayside/truth/wheels``); truth
+    wheels the detector missed come as rows with level ``MISSED``."""
+    truth = train_truth(bag_dir, namespace)
+    cars = [e for e in aei_events(bag_dir, namespace) if e.get("event") == "car"]
+    axles = [(int(c["car"]), a) for c in cars for a in range(1, int(c.get("axles", 4)) + 1)]
+    rows, seen = [], set()
+    for w in passages:
+        k = int(w.wheel.split("_")[1])
+        row = {"wheel": w.wheel, "side": w.side, "level": w.level,
+               "peak_kn": w.peak_n / 1e3, "nominal_kn": w.nominal_n / 1e3,
+               "impact_ratio": w.impact_ratio, "speed_kmh": w.speed_kmh, "time_s": w.time_s}
+        if 1 <= k <= len(axles):
+            car, axle = axles[k - 1]
+            key = f"{car}/{axle}/{w.side}"
+            row.update(car=car, axle=axle, key=key)
+            t = truth.get(key)
+            if t is not None:
+                seen.add(key)
+                row["true_peak_kn"] = float(t["true_peak_n"]) / 1e3
+                row["true_nominal_kn"] = float(t["nominal_n"]) / 1e3
+                row["error_pct"] = (row["peak_kn"] / row["true_peak_kn"] - 1) * 100
+                row["true_level"] = true_level(row["true_peak_kn"] * 1e3, levels)
+        rows.append(row)
+    for key, t in truth.items():
+        if key not in seen:
+            car, axle, side = key.split("/")
+            peak = float(t["true_peak_n"])
+            rows.append({"wheel": "", "side": side, "level": "MISSED", "car": int(car),
+                         "axle": int(axle), "key": key, "true_peak_kn": peak / 1e3,
+                         "true_nominal_kn": float(t["nominal_n"]) / 1e3,
+                         "true_level": true_level(peak, levels)})
+    return sorted(rows, key=lambda r: (r.get("car", 10**9), r.get("axle", 0), r["side"]))
+
+
+def train_summary(rows: list[dict], worst: int = 10) -> dict:
+    """Counts per detected level, the worst wheels by detected peak, and the detector's
+    error statistics over the scored wheels."""
+    counts = {lv: 0 for lv in LEVELS + ("MISSED",)}
+    for r in rows:
+        counts[r["level"]] = counts.get(r["level"], 0) + 1
+    scored = [r for r in rows if "peak_kn" in r]
+    top = sorted(scored, key=lambda r: -r["peak_kn"])[:worst]
+    err = np.array([r["error_pct"] for r in rows if "error_pct" in r])
+    stats = ({"mean_pct": float(err.mean()), "std_pct": float(err.std()),
+              "min_pct": float(err.min()), "max_pct": float(err.max()), "n": int(err.size)}
+             if err.size else {"n": 0})
+    return {"wheels": len(rows), "levels": counts,
+            "worst": [{k: r.get(k) for k in ("key", "level", "peak_kn", "true_peak_kn",
+                                             "impact_ratio")} for r in top],
+            "error": stats}

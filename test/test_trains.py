@@ -140,3 +140,138 @@ def test_the_flat_wheel_of_a_coupled_truck_matches_the_single_truck_run():
     got = truths["1/3/left"].peak_n
     assert want > 2 * truths["1/3/left"].nominal_n  # the flat struck in the zone
     assert abs(got / want - 1) < 0.01, (got, want)
+
+
+TWO_CARS = {"cars": [{"type": "coal_286k", "load": "loaded"},
+                     {"type": "coal_286k", "load": "empty"}],
+            "defects": [{"car": 2, "axle": 2, "side": "right", "type": "wheel_flat",
+                         "length_m": 0.05, "shape": "fresh", "first_contact_m": 1.0}]}
+
+
+@pytest.fixture(scope="module")
+def train_bag(tmp_path_factory):
+    """`rail-dyn run` of a 2-car train (loaded + empty, a flat) into a bag, in a subprocess."""
+    import subprocess
+    import sys
+
+    import yaml
+    d = tmp_path_factory.mktemp("train")
+    (d / "two.yaml").write_text(yaml.safe_dump(TWO_CARS))
+    (d / "sc.yaml").write_text(yaml.safe_dump({
+        "extends": "wayside_wheel_flat", "train": str(d / "two.yaml"), "defects": [],
+        "vehicle_start_m": -3.0, "distance_m": 45.0}))
+    out = d / "bag"
+    run = subprocess.run([sys.executable, "-m", "rail_dyn.cli", "run", str(d / "sc.yaml"),
+                          "--out", str(out)], capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr
+    return out, run.stdout
+
+
+@needs_numba
+def test_a_train_bag_has_no_topic_a_wheel_and_decodes_independently(train_bag):
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    from msg_adapters.bag import mcap_path
+    out, stdout = train_bag
+    assert "16 wheels passed" in stdout
+    topics, truth, aei, forces = set(), {}, [], []
+    with open(mcap_path(out), "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for schema, channel, message, msg in reader.iter_decoded_messages():
+            topics.add(channel.topic)
+            if channel.topic.endswith("/wayside/truth/wheels"):
+                for st in msg.status:
+                    truth[st.name] = {kv.key: kv.value for kv in st.values}
+            elif channel.topic.endswith("/wayside/aei"):
+                aei.append({kv.key: kv.value for kv in msg.status[0].values})
+            elif channel.topic.endswith("/wayside/truth/contact_forces"):
+                forces.append((tuple(msg.name), max(msg.effort, default=0.0)))
+    assert not any("/wheels/" in t for t in topics)
+    assert len(truth) == 16 and "2/2/right" in truth
+    assert [e["event"] for e in aei] == ["train_start", "car", "car", "train_end"]
+    assert [e.get("type") for e in aei[1:3]] == ["coal_286k", "coal_286k"]
+    assert [e.get("load") for e in aei[1:3]] == ["loaded", "empty"]
+    loaded = float(truth["1/1/left"]["nominal_n"])
+    empty = float(truth["2/1/left"]["nominal_n"])
+    assert loaded > 5 * empty > 0
+    # the flat: the largest ratio of the train, and its force in the truth stream too
+    ratios = {k: float(v["ratio"]) for k, v in truth.items()}
+    assert max(ratios, key=ratios.get) == "2/2/right" and ratios["2/2/right"] > 2
+    assert max(f for names, f in forces if "2/2/right" in names) >= \
+        0.99 * float(truth["2/2/right"]["true_peak_n"])
+    # the names of a truth sample: a group's wheels (one or two trucks), never a 16-name list
+    assert {len(n) for n, _ in forces} <= {0, 4, 8, 12}
+
+
+@needs_numba
+def test_detect_names_every_wheel_of_the_train_and_scores_it(train_bag):
+    import json
+    import subprocess
+    import sys
+    out, _ = train_bag
+    run = subprocess.run([sys.executable, "-m", "rail_dyn.cli", "detect", str(out), "--json"],
+                         capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    rep = json.loads(run.stdout)
+    keys = [p["key"] for p in rep["passages"]]
+    assert sorted(keys) == sorted(f"{c}/{a}/{s}" for c in (1, 2) for a in range(1, 5)
+                                  for s in ("left", "right"))
+    assert all(p["level"] != "MISSED" for p in rep["passages"])  # empty wheels seen too
+    tr = rep["train"]
+    assert tr["wheels"] == 16 and sum(tr["levels"].values()) == 16
+    assert sum(sum(r.values()) for r in rep["confusion"].values()) == 16
+    smooth = [p for p in rep["passages"] if p["key"] != "2/2/right"
+              and p["true_peak_kn"] / p["true_nominal_kn"] < 1.1]
+    assert smooth and all(abs(p["error_pct"]) < 5 for p in smooth)
+
+
+@needs_numba
+@pytest.mark.slow
+@pytest.mark.parametrize("with_flats", [False, True])
+def test_groups_match_one_long_fixed_track_carrying_the_whole_train(with_flats):
+    """Issue 12's validation: a 3-car train of loaded 286k cars on one long fixed track
+    against the same wheels in their groups' endless windows, over 3 m. Smooth wheels: every
+    contact force within 1 % of the static load, every peak within 1 %. With flats on a lone
+    and on coupled trucks: each flat wheel's peak within 1 % and every wheel's RMS difference
+    within 1 % of the static load; pointwise, a smooth wheel 10 m from another group's
+    impact feels its rail waves, which its own group leaves out: measured up to 6.1 % of the
+    static load (asserted < 8 %), documented in docs/trains.md."""
+    flats = [{"car": c, "axle": a, "side": s, "type": "wheel_flat", "length_m": 0.05,
+              "shape": "fresh", "first_contact_m": fc}
+             for c, a, s, fc in ((1, 1, "left", 1.0), (1, 4, "right", 1.5),
+                                 (2, 1, "left", 1.2), (3, 3, "right", 2.0))]
+    train = train_from_mapping({"cars": [{"type": "coal_286k", "load": "loaded",
+                                          "repeat": 3}], "defects": flats if with_flats else []})
+    groups = truck_groups(train)
+    assert [len(g.trucks) for g in groups] == [1, 2, 2, 1]
+    base = load_scenario("paper_steady_state", {"output.sleepers": False, "distance_m": 3.0,
+                                                "vehicle_start_m": 0.0})
+    every = 10
+    # the whole train on one fixed track: its trucks placed from the leading axle
+    trucks = [replace(p, offset_m=p.offset_m + g.lead_m) for g in groups for p in g.placements]
+    long = Simulation(replace(base, track=replace(base.track, mode="fixed")), trucks)
+    ref = long.run(every=every)
+    p0 = long.system.static_loads
+    keys = {(f["car"], f["axle"], f["side"]) for f in flats} if with_flats else set()
+    flat_cols = [i for i, w in enumerate(w for g in groups for w in g.wheels) if w in keys]
+    col = 0
+    worst = 0.0
+    for g in groups:
+        sim = Simulation(replace(base, vehicle_start_m=g.lead_m), g.placements)
+        r = sim.run(every=every)
+        n = sim.system.n_wheels
+        diff = (r.contact_force - ref.contact_force[:, col:col + n]) / p0[col:col + n]
+        rms = np.sqrt((diff ** 2).mean(0))
+        peaks = np.abs(sim.peak_force / long.peak_force[col:col + n] - 1)
+        worst = max(worst, np.abs(diff).max())
+        if with_flats:
+            assert rms.max() < 0.01, (g.index, rms)
+            mine = [c - col for c in flat_cols if col <= c < col + n]
+            assert all(peaks[m] < 0.01 for m in mine), (g.index, peaks)
+        else:
+            assert np.abs(diff).max() < 0.01 and peaks.max() < 0.01, (g.index, diff, peaks)
+        col += n
+    assert col == 24
+    if with_flats:
+        assert long.peak_force.max() > 2 * p0.max() and worst < 0.08  # the flats struck

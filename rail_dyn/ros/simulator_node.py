@@ -17,7 +17,8 @@ from msg_adapters.bag import BagWriter
 
 from ..errors import RailDynError
 from ..scenario import load_scenario
-from ..sim_service import SimulatorService, StopOnSignal, service_topics
+from ..sim_service import StopOnSignal, service_topics
+from ..train_service import service_for
 from .param_table import NODE_PARAMS, overrides_from, scenario_params
 from .params import declare_all, init_or_exit
 from .qos_map import msg_class, to_rclpy
@@ -66,10 +67,10 @@ class SimulatorNode(Node):
         # for those in the graph to match (await_subscribers), so a detector started first
         # receives the run from its first sample
         self.sink = RclpySink(self, service_topics(self.scenario, self.get_namespace()).values())
-        self.service = SimulatorService(self.scenario, namespace=self.get_namespace(),
-                                        output_rate_hz=node_values["output_rate_hz"])
+        self.service = service_for(self.scenario, namespace=self.get_namespace(),
+                                   output_rate_hz=node_values["output_rate_hz"])
         self.get_logger().info(f"{self.scenario.name}: V = {self.scenario.speed_kmh:g} km/h, "
-                               f"dt = {self.service.sim.dt:.4g} s, {len(self.service.topics)} "
+                               f"dt = {self.scenario.dt:.4g} s, {len(self.service.topics)} "
                                f"topics, outputs every {self.service.every} steps")
 
     def await_subscribers(self, settle_s: float = 1.0) -> None:
