@@ -323,6 +323,22 @@ def cmd_bench(args) -> int:
     pinned = _one_core() if not args.all_cores else "all CPUs"
     if args.rounds < 1:
         raise RailDynError(f"--rounds: got {args.rounds}; allowed: >= 1")
+    if args.train:
+        from .bench_train import markdown_train, run_train_bench
+        try:
+            cars = [int(x) for x in args.train.split(",")]
+        except ValueError:
+            cars = []
+        if not cars or min(cars) < 1 or max(cars) > 1000:
+            raise RailDynError(f"--train: got {args.train!r}; allowed: car counts 1-1000, "
+                               f"comma-separated (e.g. 10,30,100)")
+        print(f"train benchmark, unit trains of {args.train} loaded 286k cars at 100 km/h to a "
+              f"bag, {pinned}, CPU time")
+        rows = run_train_bench(cars)
+        if args.markdown:
+            Path(args.markdown).write_text(markdown_train(rows, pinned))
+            print(f"  wrote {args.markdown}")
+        return 0
     if args.end_to_end:
         from .bench_end_to_end import markdown_end_to_end, run_end_to_end
         print(f"end-to-end benchmark, {args.steps} steps a case, {pinned}, CPU time "
@@ -429,6 +445,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--rounds", type=int, default=3,
                    help="--end-to-end: alternated rounds of each path and its stepping-only "
                    "baseline, best kept (default 3)")
+    s.add_argument("--train", metavar="CARS",
+                   help="trains of these car counts (e.g. 10,30,100) past the wayside site to "
+                   "a bag: CPU time per car (issue 12)")
     s.add_argument("--end-to-end", action="store_true",
                    help="the paths users run (run(), rail-dyn run to a bag, --transport dds, "
                    "the rclpy node's publishers), each against stepping-only of its scenario")

@@ -162,6 +162,7 @@ class Passage:
     site: tuple
     lead_m: float
     tail_m: float
+    half_window_m: float
     group_sims: list = field(default_factory=list)
 
     @property
@@ -179,6 +180,10 @@ class Passage:
         """The group's simulation, set up at its start (static equilibrium)."""
         sc = self.scenario
         k0 = self.starts[g.index]
+        if sc.contact.half_window_m is None:  # one window for all groups: the train's
+            # longest defect's, so that they share the modal basis and its tables (the
+            # wheels' zone in the window depends on it)
+            sc = replace(sc, contact=replace(sc.contact, half_window_m=self.half_window_m))
         gsc = replace(sc, vehicle_start_m=self.group_start_m(g),
                       distance_m=self.travel(self.counts[g.index]),
                       defects=tuple(d for d in sc.defects if not isinstance(d, WHEEL_DEFECTS)))
@@ -377,4 +382,11 @@ def plan_passage(scenario: Scenario, train: Train, every: int, *,
             f"vehicle_start_m: got {sc.vehicle_start_m:g}; allowed: <= "
             f"{site[0] - lead_m:g} m (the train's leading axle {lead_m:g} m before the site at "
             f"{site[0]:g} m: each group starts from static equilibrium before it)")
-    return Passage(sc, train, groups, every, starts, counts, steps, zone, site, lead_m, tail_m)
+    from .system import contact_half_window
+    half = contact_half_window(sc, [d for t in train.trucks() for d in t.defects])
+    if half >= sc.track.sleeper.spacing_m:
+        raise ScenarioError(f"defects: the train's longest wheel defect needs a contact "
+                            f"half window of {half:g} m; allowed: < the sleeper spacing "
+                            f"({sc.track.sleeper.spacing_m:g} m)")
+    return Passage(sc, train, groups, every, starts, counts, steps, zone, site, lead_m, tail_m,
+                   half)

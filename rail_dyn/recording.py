@@ -19,6 +19,8 @@ compare these arrays with.
 
 from __future__ import annotations
 
+import weakref
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -201,6 +203,26 @@ def window_channels(sim, groups=GROUPS) -> Channels:
     return B.build()
 
 
+_SHARED: "OrderedDict" = OrderedDict()
+
+
+def _shared_window(sim, groups) -> Channels:
+    """``window_channels``, from a cache keyed by what they depend on (the track's
+    parameters, the window's size and position, the sensors)."""
+    sc, sysm = sim.scenario, sim.system
+    key = (sc.track, sc.sensors, sc.output.sleepers, sysm.n_units, sim.j0, groups)
+    try:
+        hit = _SHARED.get(key)
+    except TypeError:  # an unhashable parameter: no sharing
+        return window_channels(sim, groups)
+    if hit is None:
+        hit = _SHARED[key] = window_channels(sim, groups)
+        while len(_SHARED) > 64:
+            _SHARED.popitem(last=False)
+    _SHARED.move_to_end(key)
+    return hit
+
+
 def dof_channels(n_dof: int, dofs: np.ndarray) -> Channels:
     """u, v and a at ``dofs`` (fields 'u', 'v', 'a', each (len(dofs),))."""
     B = _Builder(n_dof)
@@ -258,9 +280,10 @@ def channel_values(sim, channels: Channels, X: np.ndarray, rec_dofs: np.ndarray)
         basis = sim._md.basis
         key = id(basis)
         cache = channels.__dict__.setdefault("_modal", {})
-        if key not in cache:
-            cache[key] = modal_readout(basis, channels)
-        W, acc, Wb, Wr = cache[key]
+        hit = cache.get(key)
+        if hit is None or hit[0]() is not basis:  # (an id may be reused once a basis is gone)
+            hit = cache[key] = (weakref.ref(basis), modal_readout(basis, channels))
+        W, acc, Wb, Wr = hit[1]
         m2, m4 = 2 * basis.n_modes, 4 * basis.n_modes
         vals = X[:, :m2] @ W
         if acc.size:
@@ -329,13 +352,14 @@ class Recorder:
 
     def window(self) -> list:
         """The channels that stay with the window: the sleepers' (window-relative, built
-        once) and the sensors' (at ground positions: per window position j0)."""
+        once) and the sensors' (at ground positions: per window position j0, shared by the
+        simulations of one track, window and sensors: a train's groups of trucks)."""
         j0 = self.sim.j0
         ch = self._windows.get(j0)
         if ch is None:
             if len(self._windows) > 4:
                 self._windows.clear()
-            ch = self._windows[j0] = window_channels(
+            ch = self._windows[j0] = _shared_window(
                 self.sim, tuple(g for g in self.groups if g == "sensors"))
         if self._units is None:
             self._units = window_channels(self.sim, tuple(g for g in self.groups
