@@ -42,7 +42,10 @@ __all__ = ["Group", "Passage", "WheelTruth", "plan_passage", "site_extent", "tru
 #: facing axles closer than this share a window (coupled cars: ~2 m; one car's trucks ~10 m)
 GROUP_GAP_M = 6.0
 #: a group starts with its leading axle this far before the site and ends with its trailing
-#: axle this far beyond it (the load cells read < 1 % of the static load 3 m from a wheel)
+#: axle this far beyond it. The cribs read nothing of a wheel outside them; a rail-seat load
+#: cell reads the static basin's uplift, -3.4 % of its peak 2.7 m from a wheel and -0.9 % at
+#: 3.9 m (measured on the paper's track), so its summed reading steps by 1-2 % of its peak
+#: where a group starts or ends (docs/trains.md)
 LEAD_M = 3.0
 TAIL_M = 3.0
 

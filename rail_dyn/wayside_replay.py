@@ -15,6 +15,7 @@ import numpy as np
 from msg_adapters.replay import (aei_events, contact_forces, crib_loads, imu_accel_down,
                                  is_train_bag, train_truth)
 
+from .aei import AxleNames
 from .impact_detector import DetectorParams, StreamingDetector, WheelPassage
 from .params import WHEEL_NAMES
 
@@ -114,18 +115,18 @@ def score_train(bag_dir: str | Path, passages: list[WheelPassage],
     scored against the simulator's truth of that wheel (``wayside/truth/wheels``); truth
     wheels the detector missed come as rows with level ``MISSED``."""
     truth = train_truth(bag_dir, namespace)
-    cars = [e for e in aei_events(bag_dir, namespace) if e.get("event") == "car"]
-    axles = [(int(c["car"]), a) for c in cars for a in range(1, int(c.get("axles", 4)) + 1)]
+    names = AxleNames()
+    for e in aei_events(bag_dir, namespace):
+        names.add(e)
     rows, seen = [], set()
     for w in passages:
-        k = int(w.wheel.split("_")[1])
         row = {"wheel": w.wheel, "side": w.side, "level": w.level,
                "peak_kn": w.peak_n / 1e3, "nominal_kn": w.nominal_n / 1e3,
                "impact_ratio": w.impact_ratio, "speed_kmh": w.speed_kmh, "time_s": w.time_s}
-        if 1 <= k <= len(axles):
-            car, axle = axles[k - 1]
-            key = f"{car}/{axle}/{w.side}"
-            row.update(car=car, axle=axle, key=key)
+        key = names.key(w.wheel, w.side)
+        if key is not None:
+            car, axle, _ = key.split("/")
+            row.update(car=int(car), axle=int(axle), key=key)
             t = truth.get(key)
             if t is not None:
                 seen.add(key)

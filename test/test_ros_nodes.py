@@ -421,3 +421,51 @@ def test_console_scripts_are_prefixed():
            if e.value.startswith("rail_dyn.")]
     assert {e.name for e in eps} == {"rail-dyn", "rail_dyn_simulator",
                                      "rail_dyn_impact_detector"}
+
+
+@pytest.mark.slow
+def test_the_rclpy_simulator_runs_a_train_as_rail_dyn_run_does(tmp_path):
+    """Issue 12: the rclpy simulator node runs a train scenario; its bag carries the same
+    wayside and truth messages as `rail-dyn run`'s (byte for byte), and `rail-dyn detect`
+    names every wheel car/axle/side on it."""
+    (tmp_path / "one.yaml").write_text(
+        "cars:\n  - {type: coal_286k, load: loaded}\ndefects:\n  - {car: 1, axle: 2, "
+        "side: right, type: wheel_flat, length_m: 0.05, shape: fresh, first_contact_m: 1.0}\n")
+    sc = tmp_path / "sc.yaml"
+    sc.write_text(f"extends: wayside_wheel_flat\ntrain: {tmp_path / 'one.yaml'}\ndefects: []\n"
+                  f"vehicle_start_m: -3.0\ndistance_m: 30.0\n")
+    node_bag, cli_bag = tmp_path / "node", tmp_path / "cli"
+    det_node = detector("/rail_dyn")
+    det_lines = Lines(det_node)
+    det_lines.wait_for("listening on")
+    sim = simulator("/rail_dyn", f"scenario:={sc}", f"record_bag:={node_bag}")
+    lines = Lines(sim)
+    _finish(sim, timeout=300)
+    assert sim.returncode == 0, lines.text()
+    det_lines.wait_for("wheel passages", timeout=60)  # its end-of-run summary
+    det_node.send_signal(signal.SIGINT)
+    _finish(det_node, timeout=60)
+    live = sorted(line.split("]: ", 1)[1] for _, line in det_lines.lines if "]: axle_" in line)
+    run = subprocess.run(PY + ["rail_dyn.cli", "run", str(sc), "--out", str(cli_bag)],
+                         capture_output=True, text=True, env=_env(), cwd=ROOT, timeout=300)
+    assert run.returncode == 0, run.stderr
+
+    def payloads(bag):
+        out = {}
+        for m in read_bag(bag):
+            if "/wayside/" in m.topic:  # (/diagnostics carries wall-clock values live)
+                out.setdefault(m.topic, []).append(m.data)
+        return out
+    a, b = payloads(node_bag), payloads(cli_bag)
+    assert sorted(a) == sorted(b) and "/rail_dyn/wayside/truth/wheels" in a
+    assert all(a[t] == b[t] for t in a)
+    det = subprocess.run(PY + ["rail_dyn.cli", "detect", str(node_bag), "--json"],
+                         capture_output=True, text=True, env=_env(), cwd=ROOT, timeout=300)
+    assert det.returncode == 0, det.stderr
+    rows = json.loads(det.stdout)["passages"]
+    keys = sorted(p["key"] for p in rows)
+    assert keys == sorted(f"1/{a}/{s}" for a in range(1, 5) for s in ("left", "right"))
+    # the live node names the wheels as the offline report does, with the same readings
+    offline = sorted(f"{p['wheel']} {p['side']}: {p['level']}, peak {p['peak_kn']:.1f} kN, "
+                     f"ratio {p['impact_ratio']:.2f}, wheel {p['key']}" for p in rows)
+    assert live == offline, det_lines.text()

@@ -17,9 +17,10 @@ from rclpy.node import Node
 
 from msg_adapters import cdr
 from msg_adapters import messages as mk
-from msg_adapters.qos import reliable
-from msg_adapters.topics import CRIBS, IMPACTS, SUBSCRIBER_DEPTH, impacts_topic, resolve
+from msg_adapters.qos import Qos, reliable
+from msg_adapters.topics import AEI, CRIBS, IMPACTS, SUBSCRIBER_DEPTH, impacts_topic, resolve
 
+from ..aei import AxleNames
 from ..detector_plugins import detector_spec
 from ..errors import RailDynError
 from ..impact_detector import DetectorParams, WheelPassage
@@ -86,6 +87,13 @@ class DetectorNode(Node):
                                  to_rclpy(reliable(SUBSCRIBER_DEPTH)))
         self.create_subscription(msg_class("diagnostic_msgs/msg/DiagnosticArray"),
                                  "/diagnostics", self.on_diagnostics, to_rclpy(reliable(10)))
+        # a train's AEI reader (transient local: a late joiner gets the cars so far): names
+        # each passage car/axle/side as rail-dyn detect does
+        self.axle_names = AxleNames()
+        self.create_subscription(msg_class("diagnostic_msgs/msg/DiagnosticArray"),
+                                 resolve(sim_ns, AEI), self.on_aei,
+                                 to_rclpy(Qos(reliability="reliable",
+                                              durability="transient_local", depth=1000)))
         self.discover()  # and again from the spin loop (wall clock), as topics appear
         self.get_logger().info(f"listening on {resolve(sim_ns, CRIBS)}; warn "
                                f"{self.params.warn_n / 1e3:.0f} kN, error "
@@ -127,6 +135,10 @@ class DetectorNode(Node):
                 self.finished_at = _ns(msg.header.stamp)
                 self._maybe_end()
 
+    def on_aei(self, msg) -> None:
+        for st in msg.status:
+            self.axle_names.add({kv.key: kv.value for kv in st.values})
+
     def _maybe_end(self) -> None:
         if self.feed.complete(self.finished_at):
             self.end_run()
@@ -160,10 +172,14 @@ class DetectorNode(Node):
 
     def publish(self, passages: list[WheelPassage]) -> None:
         for w in passages:
+            status = w.as_status()
+            key = self.axle_names.key(w.wheel, w.side)
+            if key is not None:  # a train: the wheel as wayside systems name it
+                status["values"]["wheel_key"] = key
             self.pub.publish(cdr.diagnostic_array(mk.diagnostic_array(
-                int(round(w.time_s * 1e9)), [w.as_status()])))
+                int(round(w.time_s * 1e9)), [status])))
             text = (f"{w.wheel} {w.side}: {w.level}, peak {w.peak_n / 1e3:.1f} kN, "
-                    f"ratio {w.impact_ratio:.2f}")
+                    f"ratio {w.impact_ratio:.2f}" + (f", wheel {key}" if key else ""))
             if w.level == "OK":  # one severity per call site (rclpy refuses a change)
                 self.get_logger().info(text)
             else:
