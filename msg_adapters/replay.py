@@ -36,11 +36,58 @@ def namespace_of(bag_dir: str | Path) -> str:
 
 def _payloads(bag_dir, topics) -> dict[str, list[bytes]]:
     """The payloads of each of ``topics`` in log-time order, in one pass over the bag (each
-    pass decompresses and parses every chunk: the topics share them)."""
-    out: dict[str, list[bytes]] = {t: [] for t in topics}
-    for m in read_bag(bag_dir, topics=list(topics)):
-        out[m.topic].append(m.data)
+    pass decompresses and parses every chunk: the topics share them), read in file order and
+    ordered by log time per topic (stable: equal times keep the file's order)."""
+    got: dict[str, list] = {t: [] for t in topics}
+    for m in read_bag(bag_dir, topics=list(topics), log_time_order=False):
+        got[m.topic].append((m.log_time_ns, m.data))
+    out = {}
+    for t, rows in got.items():
+        if any(a[0] > b[0] for a, b in zip(rows, rows[1:])):
+            rows.sort(key=lambda r: r[0])
+        out[t] = [d for _, d in rows]
     return out
+
+
+def _imu_z_offset(first: bytes):
+    """Byte offset of linear_acceleration.z in a sensor_msgs/Imu CDR payload like ``first``
+    (little-endian; header stamp, frame_id, then 8-aligned doubles), or None."""
+    if len(first) < 16 or first[1] != 1:
+        return None
+    n = int.from_bytes(first[12:16], "little")
+    body = 8 + 4 + n                      # after the encapsulation: stamp, frame_id
+    body += -body % 8
+    return 4 + body + 8 * (4 + 9 + 3 + 9 + 2)
+
+
+def _imu_down(payloads: list) -> tuple[np.ndarray, np.ndarray]:
+    """(stamps ns, -linear_acceleration.z) of Imu payloads: read at the field's offset when
+    every payload has the first's length and frame (checked against a full decode of the
+    first and the last), else decoded one by one."""
+    if not payloads:
+        return np.zeros(0, dtype=np.int64), np.zeros(0)
+    off = _imu_z_offset(payloads[0])
+    n = len(payloads[0])
+    if off is not None and off + 8 <= n and all(len(p) == n for p in payloads):
+        buf = np.frombuffer(b"".join(payloads), dtype=np.uint8).reshape(len(payloads), n)
+        frame = buf[:, 12:off - 8 * 27]
+        if (frame == frame[0]).all():
+            sec = buf[:, 4:8].copy().view("<i4").ravel().astype(np.int64)
+            nsec = buf[:, 8:12].copy().view("<u4").ravel().astype(np.int64)
+            z = buf[:, off:off + 8].copy().view("<f8").ravel()
+            ok = True
+            for i in (0, len(payloads) - 1):
+                m = deserialize("sensor_msgs/msg/Imu", payloads[i])
+                ok &= (m.linear_acceleration.z == z[i] and m.header.stamp.sec == sec[i]
+                       and m.header.stamp.nanosec == nsec[i])
+            if ok:
+                return sec * 1_000_000_000 + nsec, -z
+    stamps, vals = [], []
+    for data in payloads:
+        msg = deserialize("sensor_msgs/msg/Imu", data)
+        stamps.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+        vals.append(-msg.linear_acceleration.z)
+    return np.array(stamps, dtype=np.int64), np.array(vals)
 
 
 def seat_forces(bag_dir: str | Path, namespace: str | None = None):
@@ -55,17 +102,69 @@ def crib_loads(bag_dir: str | Path, namespace: str | None = None):
 
 def joint_efforts(bag_dir, relative: str, namespace: str | None = None):
     ns = namespace if namespace is not None else namespace_of(bag_dir)
-    t, rows, names = [], [], None
-    for m in read_bag(bag_dir, topics=[f"{ns}/{relative}"]):
-        js = deserialize("sensor_msgs/msg/JointState", m.data)
-        names = list(js.name)
-        t.append(_t(js.header.stamp))
-        rows.append(np.asarray(js.effort, dtype=float))
-    if names is None:
+    payloads = _payloads(bag_dir, [f"{ns}/{relative}"])[f"{ns}/{relative}"]
+    if not payloads:
         raise BagError(f"{bag_dir}: no {ns}/{relative} messages: the scenario it was recorded "
                        f"from has no such sensors (the wayside scenarios have them, e.g. "
                        f"wayside_wheel_flat)")
+    first = deserialize("sensor_msgs/msg/JointState", payloads[0])
+    names = list(first.name)
+    fast = _efforts_at_offset(payloads, len(names))
+    if fast is not None:
+        return fast[0], fast[1], names
+    t, rows = [], []
+    for data in payloads:
+        js = deserialize("sensor_msgs/msg/JointState", data)
+        t.append(_t(js.header.stamp))
+        rows.append(np.asarray(js.effort, dtype=float))
     return np.array(t), np.array(rows), names
+
+
+def _efforts_at_offset(payloads: list, n_names: int):
+    """(t s, effort (S, n)) of JointState payloads read at the effort's offset, where every
+    payload has the first's length and bytes up to the values (same frame and names),
+    checked against a full decode of the first and the last; else None."""
+    p0 = payloads[0]
+    if len(p0) < 16 or p0[1] != 1:
+        return None
+
+    def u32(o):
+        return int.from_bytes(p0[o:o + 4], "little")
+    o = 4 + 8                                   # encapsulation, stamp
+    o += 4 + u32(o)                             # frame_id
+    o += -(o - 4) % 4
+    count = u32(o)
+    o += 4
+    for _ in range(count):                      # names
+        o += -(o - 4) % 4
+        o += 4 + u32(o)
+    for _ in range(2):                          # position, velocity
+        o += -(o - 4) % 4
+        k = u32(o)
+        o += 4
+        if k:
+            o += -(o - 4) % 8
+            o += 8 * k
+    o += -(o - 4) % 4
+    if u32(o) != n_names:
+        return None
+    o += 4
+    if n_names:
+        o += -(o - 4) % 8
+    n = len(p0)
+    if o + 8 * n_names != n or any(len(p) != n for p in payloads):
+        return None
+    buf = np.frombuffer(b"".join(payloads), dtype=np.uint8).reshape(len(payloads), n)
+    if not (buf[:, 12:o] == buf[0, 12:o]).all():
+        return None
+    sec = buf[:, 4:8].copy().view("<i4").ravel()
+    nsec = buf[:, 8:12].copy().view("<u4").ravel()
+    eff = buf[:, o:].copy().view("<f8").reshape(len(payloads), n_names)
+    for i in (0, len(payloads) - 1):
+        js = deserialize("sensor_msgs/msg/JointState", payloads[i])
+        if list(js.effort) != list(eff[i]) or js.header.stamp.nanosec != nsec[i]:
+            return None
+    return sec + nsec * 1e-9, eff
 
 
 def contact_forces(bag_dir: str | Path, namespace: str | None = None):
@@ -87,21 +186,14 @@ def imu_accel_down(bag_dir: str | Path, sensor_names, namespace: str | None = No
     ns = namespace if namespace is not None else namespace_of(bag_dir)
     topic = {name: f"{ns}/wayside/{name}/imu/data_raw" for name in sensor_names}
     got = _payloads(bag_dir, topic.values())
-    series = {}
-    for name in sensor_names:
-        d = {}
-        for data in got[topic[name]]:
-            msg = deserialize("sensor_msgs/msg/Imu", data)
-            d[msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec] = \
-                -msg.linear_acceleration.z
-        series[name] = d
-    stamps = sorted(set().union(*[set(d) for d in series.values()])) if series else []
-    out = np.full((len(stamps), len(sensor_names)), np.nan)
-    index = {s: i for i, s in enumerate(stamps)}
+    series = {name: _imu_down(got[topic[name]]) for name in sensor_names}
+    stamps = (np.unique(np.concatenate([st for st, _ in series.values()])) if series
+              else np.zeros(0, dtype=np.int64))
+    out = np.full((stamps.size, len(sensor_names)), np.nan)
     for j, name in enumerate(sensor_names):
-        for s, v in series[name].items():
-            out[index[s], j] = v
-    return np.array(stamps) * 1e-9, out
+        st, v = series[name]
+        out[np.searchsorted(stamps, st), j] = v  # (a stamp twice: the later, as before)
+    return stamps * 1e-9, out
 
 
 def is_train_bag(bag_dir: str | Path) -> bool:
