@@ -48,6 +48,11 @@ class Simulation:
         """``trucks``: the vehicles on the window (``system.TruckPlacement`` list; default the
         scenario's one truck); ``roll_offset_m``: travel rolled before the start (issue 12:
         a group of a train's trucks started near the site keeps its defects' phases)."""
+        if scenario.train is not None and trucks is None:
+            from .errors import ScenarioError
+            raise ScenarioError(f"train: got {scenario.train!r}; a Simulation steps one window "
+                                f"of trucks: run a train's passage with `rail-dyn run` (or "
+                                f"rail_dyn.passage.plan_passage, train_service.TrainService)")
         self.scenario = sc = scenario
         self.system = sysm = CoupledSystem(scenario, trucks, roll_offset_m)
         self.dt = sc.dt
