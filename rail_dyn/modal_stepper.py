@@ -195,6 +195,10 @@ class ModalStepper:
         uv = b.physical(self.eta, np.stack([b.weight, b.weight * b.s], 1))
         return uv[:, 0], uv[:, 1]
 
+    def before_shift(self) -> None:
+        """A cut is on the physical state: make ``sim.u, sim.v`` that of the modal one."""
+        self.sim.u, self.sim.v = self.physical()
+
     def after_shift(self, u: np.ndarray, v: np.ndarray, shift: int) -> None:
         """Project the cut-and-merged physical state back; the last loads move with it."""
         k = int(self.prev_n[0])
@@ -205,6 +209,12 @@ class ModalStepper:
         self._rows_cache.clear()
 
     # ---- stepping
+    name = "modal"
+    samples = False
+
+    def step(self, n: int) -> None:
+        self.sim._step_chunks(n, self.run)
+
     def run(self, m: int, off, slot, rec) -> None:
         sim = self.sim
         kw = sim._k

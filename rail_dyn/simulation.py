@@ -22,6 +22,7 @@ from .outputs import Result
 from .recording import GROUPS, Recorder, Recording
 from .scenario import Scenario
 from .statics import StaticState, solve_static
+from .steppers import kernel_inputs, make_stepper
 from .system import CoupledSystem
 
 __all__ = ["Simulation", "AUTO_MODAL_MAX_DOF", "DIVERGED_FORCE_RATIO", "as_block"]
@@ -92,9 +93,15 @@ class Simulation:
             self.kernel = "compiled"  # the decomposition would cost more than it saves
         self._idle = Recording(1, 1)  # a kernel call that records nothing
         if self.kernel in ("compiled", "modal"):
-            self._setup_compiled(nm)
-        if self.kernel == "modal":
-            self._setup_modal()
+            self._k = kernel_inputs(self, nm)
+            self._last_force = np.zeros(sysm.n_wheels)
+            self._last_overlap = np.zeros(sysm.n_wheels)
+        self.stepper = make_stepper(self, self.kernel)
+
+    @property
+    def _md(self):
+        """The modal kernel's stepper (``modal_stepper.ModalStepper``)."""
+        return self.stepper if self.kernel == "modal" else None
 
     # ------------------------------------------------------------------ state
     @property
@@ -107,8 +114,7 @@ class Simulation:
 
     def _cut_and_merge(self) -> None:
         """Fig. 4: drop the trailing unit, append a new one at the leading end."""
-        if self.kernel == "modal":  # on the physical state, then back to the modal one
-            self.u, self.v = self._md.physical()
+        self.stepper.before_shift()  # the modal kernel: on the physical state, then back
         ud = self._unit
         for x in (self.u, self.v, self.a):
             x[:-ud] = x[ud:]
@@ -123,17 +129,11 @@ class Simulation:
         self.j0 += 1
         self.cuts += 1
         self._sensor_cache.clear()
-        if self.kernel == "modal":
-            self._md.after_shift(self.u, self.v, ud)
+        self.stepper.after_shift(self.u, self.v, ud)
 
     def step(self, n: int = 1) -> None:
-        """Advance ``n`` time steps (with the compiled kernel where selected)."""
-        if self.kernel == "compiled":
-            self._step_chunks(n, self._run_compiled)
-        elif self.kernel == "modal":
-            self._step_chunks(n, self._md.run)
-        else:
-            self._step_reference(n)
+        """Advance ``n`` time steps (with the scenario's kernel: ``steppers.py``)."""
+        self.stepper.step(n)
 
     def warm_up(self, every: int = 1, groups=GROUPS) -> None:
         """Compile the stepping kernels this simulation will call, on a throwaway copy of it
@@ -153,13 +153,12 @@ class Simulation:
         (``recording.py``); the reference kernel samples."""
         if n < 1 or every < 1:
             raise ValueError(f"n, every: got {n}, {every}; allowed: >= 1")
-        if self.kernel == "reference":
+        if self.stepper.samples:
             return self._record_by_sampling(n, every, groups)
         recorder = getattr(self, "_recorder", None)
         if recorder is None or (recorder.every, recorder.groups) != (every, tuple(groups)):
             recorder = self._recorder = Recorder(self, every, groups)
-        run = self._run_compiled if self.kernel == "compiled" else self._md.run
-        blocks = self._step_chunks(n, run, recorder)
+        blocks = self._step_chunks(n, self.stepper.run, recorder)
         blocks = [b for b in blocks if b["t"].size]
         if not blocks:
             return {}
@@ -181,34 +180,7 @@ class Simulation:
         keep = _group_filter(self.scenario, groups)
         return {k: np.array([s[k] for s in samples]) for k in samples[0] if keep(k)}
 
-    # ------------------------------------------------------------- compiled
-    def _setup_compiled(self, nm) -> None:
-        from .contact import _U_SLOTS, hermite_powers
-        ti = self._track_int
-        b = ti.bandwidth
-
-        sysm = self.system
-        self._k = dict(
-            chol=np.ascontiguousarray(ti.chol.T), b=b, **self._union_csr(ti.M, ti.C),
-            veh_inv=self._veh_int.inv, veh_M=self._veh_int.M, veh_C=self._veh_int.C,
-            gravity=sysm.vehicle.gravity, G=np.ascontiguousarray(sysm.vehicle.contact),
-            s=sysm.contact.s, circle_gap=sysm.contact.circle_gap,
-            elem_u=np.ascontiguousarray(sysm.elem_dofs[:, :, _U_SLOTS]),
-            rail_of_wheel=sysm.contact.rail_of_wheel.astype(np.int64),
-            pow_h=hermite_powers(sysm.h),
-            x0=float(self.scenario.vehicle_start_m), x_offset=sysm.vehicle.x_offset,
-            h=float(sysm.h), V=float(self.scenario.speed), dt=float(self.dt),
-            k_spring=np.ascontiguousarray(np.broadcast_to(sysm.contact.k_spring,
-                                                          (sysm.n_wheels,)), dtype=float),
-            nm=np.array([nm.a0, nm.a1, nm.a2, nm.a3, nm.a4, nm.a5, nm.a6, nm.a7]),
-            predict=bool(self._predict), centre=int(sysm.contact.centre))
-        self._last_force = np.zeros(sysm.n_wheels)
-        self._last_overlap = np.zeros(sysm.n_wheels)
-
-    def _setup_modal(self) -> None:
-        from .modal_stepper import ModalStepper
-        self._md = ModalStepper(self)
-
+    # ---------------------------------------------------------------- outputs
     def _output_dofs(self) -> np.ndarray:
         """Track DOFs that :meth:`sample` reads (modal kernel: only these are reconstructed)."""
         key = ("dofs", self.j0)
@@ -249,19 +221,7 @@ class Simulation:
                                              sysm.pad_C[2 * k:2 * k + 2].tocsr())
         return hit
 
-    @staticmethod
-    def _union_csr(M, C) -> dict:
-        """M and C on their union CSR pattern (values aligned entry by entry)."""
-        import scipy.sparse as sp
-        pattern = (abs(sp.csr_matrix(M)) + abs(sp.csr_matrix(C))).tocsr()
-        pattern.sort_indices()
-        rows = np.repeat(np.arange(pattern.shape[0]), np.diff(pattern.indptr))
-        cols = pattern.indices
-        mv = np.asarray(sp.csr_matrix(M)[rows, cols]).ravel()
-        cv = np.asarray(sp.csr_matrix(C)[rows, cols]).ravel()
-        return {"indptr": pattern.indptr.astype(np.int64), "indices": cols.astype(np.int64),
-                "mvals": mv, "cvals": cv}
-
+    # ------------------------------------------------------------- stepping
     def _geometry(self, first_step: int, m: int):
         """(offsets (k, n, ns), slot (w,), k): wheel gap + rail depth at every sub-spring for
         the first k <= m steps of the chunk, for the n wheels near a defect (wheel w's are
@@ -312,18 +272,6 @@ class Simulation:
             if sel.size:
                 off[sel, slot[i]] += rail.depth(xw[sel, None] + con.s[None, :])
         return off, slot, k
-
-    def _run_compiled(self, m: int, off, slot, rec: Recording) -> None:
-        from .kernels.compiled import run_steps
-        kw = self._k
-        run_steps(m, self.step_index, self.u, self.v, self.a, self.uv, self.vv, self.av,
-                  kw["chol"], kw["indptr"], kw["indices"], kw["mvals"], kw["cvals"],
-                  kw["b"], kw["veh_inv"], kw["veh_M"], kw["veh_C"], kw["gravity"], kw["G"],
-                  kw["s"], kw["circle_gap"], off, slot, kw["elem_u"], kw["rail_of_wheel"],
-                  kw["pow_h"], kw["x0"], kw["x_offset"], self.system.x_start(self.j0),
-                  kw["h"], kw["V"], kw["dt"], kw["k_spring"], kw["nm"], kw["predict"],
-                  kw["centre"], self.peak_force, self.min_force, self._last_force,
-                  self._last_overlap, rec.ctl, rec.step, rec.out, rec.state, rec.dofs)
 
     def _steps_to_next_cut(self, limit: int) -> int:
         sysm = self.system
@@ -400,33 +348,6 @@ class Simulation:
             f"{self.travel:.4f} m): {what}. Likely cause: dt_s = {sc.dt:.3g} s too large for "
             f"the speed ({sc.speed_kmh:g} km/h: {sc.speed * sc.dt * 1e3:.3g} mm a step) or a "
             f"defect beyond what the contact window follows; try a smaller dt_s or defect")
-
-    # ------------------------------------------------------------ reference
-    def _step_reference(self, n: int) -> None:
-        sysm = self.system
-        dt = self.dt
-        V = self.scenario.speed
-        n_dof = sysm.layout.n_dof
-        G = sysm.vehicle.contact
-        gravity = sysm.vehicle.gravity
-        for _ in range(n):
-            travel = V * (self.step_index + 1) * dt
-            while sysm.shift_due(travel, self.j0):
-                self._cut_and_merge()
-            if self._predict:
-                half = 0.5 * dt * dt
-                u_p = self.u + dt * self.v + half * self.a
-                uv_p = self.uv + dt * self.vv + half * self.av
-            else:
-                u_p, uv_p = self.u, self.uv
-            cs = sysm.contact_at(travel, uv_p, u_p, self.j0)
-            self._track_int.step(self.u, self.v, self.a, cs.rail_load(n_dof))
-            self._veh_int.step(self.uv, self.vv, self.av, gravity - G.T @ cs.force)
-            self.contact_state = cs
-            self.step_index += 1
-            np.maximum(self.peak_force, cs.force, out=self.peak_force)
-            np.minimum(self.min_force, cs.force, out=self.min_force)
-        self._check_finite()
 
     # ---------------------------------------------------------------- outputs
     def _rail_interp(self, x_list, rails):
