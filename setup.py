@@ -27,6 +27,8 @@ setup(
         # ROS 2 Jazzy's rclpy and message packages as wheels (CPython 3.11-3.13, manylinux);
         # a colcon workspace gets them from apt instead (package.xml)
         "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces"],
+        # campaigns on Dask into Parquet (rail-dyn campaign)
+        "campaign": ["dask[distributed]>=2024.1", "pyarrow>=14"],
         "test": ["pytest>=7", "matplotlib>=3.6", "mcap-ros2-support>=0.5", "cyclonedds>=0.10.5",
                  "flake8>=6"],
     },

@@ -1,5 +1,5 @@
-"""Command line: ``rail-dyn simulate | run | detect | wayside | recover | bench | scenarios |
-params``.
+"""Command line: ``rail-dyn simulate | run | detect | wayside | recover | bench | campaign |
+plot-campaign | scenarios | params``.
 A thin layer over the API and the service cores."""
 
 from __future__ import annotations
@@ -320,9 +320,17 @@ def cmd_bench(args) -> int:
     from .bench import markdown, run_bench
     if args.steps < 1:
         raise RailDynError(f"--steps: got {args.steps}; allowed: >= 1 (timed steps a case)")
-    pinned = _one_core() if not args.all_cores else "all CPUs"
+    pinned = (_one_core() if not (args.all_cores or args.campaign) else "all CPUs")
     if args.rounds < 1:
         raise RailDynError(f"--rounds: got {args.rounds}; allowed: >= 1")
+    if args.campaign:
+        from .bench_campaign import run_campaign_bench
+        if args.campaign < 1:
+            raise RailDynError(f"--campaign: got {args.campaign}; allowed: >= 1 cases")
+        print(f"campaign benchmark: {args.campaign} cases, one process against a 2-worker "
+              f"LocalCluster, wall time")
+        run_campaign_bench(args.campaign)
+        return 0
     if args.train:
         from .bench_train import markdown_train, run_train_bench
         try:
@@ -354,6 +362,35 @@ def cmd_bench(args) -> int:
     if args.markdown:
         Path(args.markdown).write_text(markdown(rows, args.steps, pinned))
         print(f"  wrote {args.markdown}")
+    return 0
+
+
+def cmd_campaign(args) -> int:
+    from .campaign import load_spec
+    from .campaign_runner import run_campaign
+    if args.workers is not None and args.workers < 1:
+        raise RailDynError(f"--workers: got {args.workers}; allowed: >= 1")
+    spec = load_spec(args.spec)  # every case checked before any work
+    summ = run_campaign(spec, args.out, scheduler=args.scheduler, workers=args.workers,
+                        serial=args.serial, progress=sys.stderr.isatty() or args.progress)
+    print(f"  {summ['done']} cases run, {summ['skipped']} already done, "
+          f"{len(summ['failed'])} failed, in {summ['wall_s']:.1f} s "
+          f"({summ['cases_per_min']:.1f} cases/min) -> {args.out}/cases")
+    for cid, err in summ["failed"].items():
+        print(f"  failed: {cid}: {err}", file=sys.stderr)
+    return 1 if summ["failed"] else 0
+
+
+def cmd_plot_campaign(args) -> int:
+    from .campaign_runner import read_results
+    from .plots import plot_campaign
+    table = read_results(args.dir)
+    if table.num_rows == 0:
+        raise RailDynError(f"{args.dir}: no finished cases (DIR/cases/*.parquet)")
+    out = Path(args.out or Path(args.dir) / "plots")
+    out.mkdir(parents=True, exist_ok=True)
+    for p in plot_campaign(table.to_pylist(), out):
+        print(f"  wrote {p}")
     return 0
 
 
@@ -445,6 +482,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--rounds", type=int, default=3,
                    help="--end-to-end: alternated rounds of each path and its stepping-only "
                    "baseline, best kept (default 3)")
+    s.add_argument("--campaign", type=int, metavar="N", help="N cases of flat_speed_sweep, "
+                   "one process against a 2-worker LocalCluster (issue 14)")
     s.add_argument("--train", metavar="CARS",
                    help="trains of these car counts (e.g. 10,30,100) past the wayside site to "
                    "a bag: CPU time per car (issue 12)")
@@ -452,6 +491,22 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the paths users run (run(), rail-dyn run to a bag, --transport dds, "
                    "the rclpy node's publishers), each against stepping-only of its scenario")
     s.set_defaults(func=cmd_bench)
+    s = sub.add_parser("campaign", help="sweep a scenario's parameters on Dask: cases -> a "
+                       "Parquet dataset, one row a wheel passage, resumable")
+    s.add_argument("spec", metavar="SPEC", help="a campaign YAML or a built-in "
+                   "(flat_speed_sweep, detector_calibration)")
+    s.add_argument("--out", required=True, metavar="DIR")
+    s.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler "
+                   "(tcp://host:8786); default: a LocalCluster here")
+    s.add_argument("--workers", type=int, help="LocalCluster worker processes (default: one "
+                   "a core)")
+    s.add_argument("--serial", action="store_true", help="in this process, no Dask")
+    s.add_argument("--progress", action="store_true", help="progress bar also when not a tty")
+    s.set_defaults(func=cmd_campaign)
+    s = sub.add_parser("plot-campaign", help="PNGs of a campaign directory")
+    s.add_argument("dir", metavar="DIR")
+    s.add_argument("--out", metavar="PLOT_DIR", help="default DIR/plots")
+    s.set_defaults(func=cmd_plot_campaign)
     s = sub.add_parser("scenarios", help="list the built-in scenarios")
     s.set_defaults(func=cmd_scenarios)
     s = sub.add_parser("params", help="print the paper's parameter set as commented YAML")

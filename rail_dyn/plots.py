@@ -10,7 +10,7 @@ from .outputs import Result
 from .params import WHEEL_NAMES
 
 __all__ = ["plot_contact_forces", "plot_wheel_response", "plot_sleeper_response", "plot_all",
-           "plot_train"]
+           "plot_train", "plot_campaign"]
 
 
 def _plt():
@@ -176,3 +176,59 @@ def plot_train(rows: list, path: Path, warn_n: float, error_n: float, title: str
     hx.set_xlabel("detector error (%)")
     hx.set_ylabel("wheels")
     return _finish(fig, path)
+
+
+def plot_campaign(rows: list, out: Path) -> list:
+    """A campaign's figures (``rail-dyn plot-campaign``): the largest true impact against
+    speed, a line per flat length (where both are swept); detected against true peak with
+    the AAR/FRA levels; the detector's error against speed."""
+    from .impact_detector import DetectorParams
+    plt = _plt()
+    paths = []
+    rows = [r for r in rows if r.get("true_peak_kn") is not None]
+    if not rows:
+        return paths
+    speed_key = "axis.speed_kmh" if "axis.speed_kmh" in rows[0] else "speed_kmh"
+    flat_key = "axis.defects.0.length_m"
+    if flat_key in rows[0] and speed_key == "axis.speed_kmh":
+        fig, ax = plt.subplots(figsize=(8, 5))
+        best: dict = {}
+        for r in rows:  # the largest true peak of each case
+            k = (r[flat_key], r[speed_key])
+            best[k] = max(best.get(k, 0.0), r["true_peak_kn"])
+        for L in sorted({k[0] for k in best}):
+            v = sorted((s, p) for (ll, s), p in best.items() if ll == L)
+            ax.plot([a for a, _ in v], [b for _, b in v], "o-", ms=3,
+                    label=f"{L * 1e3:.0f} mm")
+        ax.set_xlabel("speed (km/h)")
+        ax.set_ylabel("largest true contact force in the zone (kN)")
+        ax.set_title("Wheel-flat impact against speed, per flat length")
+        ax.legend(fontsize=7, ncol=2, title="flat")
+        ax.grid(alpha=0.3)
+        paths.append(_finish(fig, out / "impact_vs_speed.png"))
+    p = DetectorParams()
+    fig, ax = plt.subplots(figsize=(6.5, 6))
+    t = np.array([r["true_peak_kn"] for r in rows])
+    d = np.array([r["peak_kn"] if r.get("peak_kn") is not None else np.nan for r in rows])
+    ax.plot(t, d, ".", ms=4, alpha=0.6)
+    hi = np.nanmax([t.max(), np.nanmax(d)]) * 1.05
+    ax.plot([0, hi], [0, hi], "k-", lw=0.6)
+    for lvl, c in ((p.warn_n, "tab:olive"), (p.error_n, "tab:red")):
+        ax.axvline(lvl / 1e3, color=c, lw=0.8, ls="--")
+        ax.axhline(lvl / 1e3, color=c, lw=0.8, ls="--")
+    ax.set_xlabel("true peak (kN)")
+    ax.set_ylabel("detected peak (kN)")
+    ax.set_title("Detected against true, AAR/FRA levels dashed")
+    ax.grid(alpha=0.3)
+    paths.append(_finish(fig, out / "detected_vs_true.png"))
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    e = [(r[speed_key], r["error_pct"]) for r in rows if r.get("error_pct") is not None]
+    if e:
+        ax.plot([a for a, _ in e], [b for _, b in e], ".", ms=4, alpha=0.6)
+    ax.axhline(0, color="k", lw=0.6)
+    ax.set_xlabel("speed (km/h)")
+    ax.set_ylabel("detected / true - 1 (%)")
+    ax.set_title("Detector error against speed")
+    ax.grid(alpha=0.3)
+    paths.append(_finish(fig, out / "error_vs_speed.png"))
+    return paths

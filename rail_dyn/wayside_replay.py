@@ -19,8 +19,8 @@ from .aei import AxleNames
 from .impact_detector import DetectorParams, StreamingDetector, WheelPassage
 from .params import WHEEL_NAMES
 
-__all__ = ["replay", "score", "Replayed", "true_level", "confusion", "LEVELS", "score_train",
-           "train_summary"]
+__all__ = ["replay", "score", "score_arrays", "detect_arrays", "Replayed", "true_level",
+           "confusion", "LEVELS", "score_train", "train_summary"]
 
 LEVELS = ("OK", "WARN", "ERROR")
 
@@ -68,10 +68,18 @@ def replay(bag_dir: str | Path, params: Optional[DetectorParams] = None,
         idx = np.searchsorted(ta, t)
         ok = (idx < ta.size) & (np.abs(ta[np.minimum(idx, ta.size - 1)] - t) < 1e-9)
         aligned[ok] = acc[idx[ok]]
+    return detect_arrays(t, loads, aligned, names, params, detector)
+
+
+def detect_arrays(t: np.ndarray, loads: np.ndarray, accel: np.ndarray, names, params=None,
+                  detector=None) -> tuple[list[WheelPassage], Replayed]:
+    """The detector on crib samples as arrays: times (S,), loads and the cribs'
+    accelerometers (S, cribs; NaN where none), crib names (a bag's, or a run in memory)."""
+    params = params or DetectorParams()
     det = detector.make(names) if detector is not None else StreamingDetector(names, params)
     out = []
     for i in range(t.size):
-        out += det.feed(float(t[i]), loads[i], aligned[i])
+        out += det.feed(float(t[i]), loads[i], accel[i])
     out += det.flush()
     presence = getattr(getattr(det, "params", None), "presence_n", params.presence_n)
     return (sorted(out, key=lambda w: (w.wheel, w.side)),
@@ -88,6 +96,13 @@ def score(bag_dir: str | Path, passages: list[WheelPassage], rep: Replayed,
     if is_train_bag(bag_dir):
         return score_train(bag_dir, passages, namespace, levels)
     tt, truth = contact_forces(bag_dir, namespace)
+    return score_arrays(passages, rep, tt, truth, levels)
+
+
+def score_arrays(passages: list[WheelPassage], rep: Replayed, tt: np.ndarray,
+                 truth: np.ndarray, levels: Optional[DetectorParams] = None) -> list[dict]:
+    """:func:`score` on arrays: ``truth`` (n, 4) the contact forces (N, WHEEL_NAMES order) at
+    times ``tt`` (s), what the run gave (a bag's topics, or a run in memory: campaigns)."""
     rows = []
     for w in passages:
         name = f"w{w.wheel.split('_')[1]}_{w.side}"

@@ -249,7 +249,7 @@ def test_killed_run_is_readable_and_recoverable(tmp_path):
 def test_model_never_imports_ros_or_adapters():
     allowed = {"sim_service.py", "train_service.py", "wayside_replay.py", "wayside_live.py",
                "cli.py",
-               "bench_end_to_end.py", "bench_train.py"}  # the outer layer
+               "bench_end_to_end.py", "bench_train.py", "campaign.py"}  # the outer layer
     allowed |= {p.name for p in (ROOT / "rail_dyn" / "ros").glob("*.py")}
     for p in (ROOT / "rail_dyn").rglob("*.py"):
         if p.name in allowed:
