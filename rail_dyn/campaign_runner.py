@@ -139,8 +139,12 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, scheduler: Optional
         bar.tick()
 
     if serial or not todo:
-        for c in todo:
-            finished(c, _worker_case(spec, c, bag_root))
+        # BLAS single-threaded, as on the workers: the modal kernel's block tables come from
+        # BLAS products whose round-off depends on the thread count (1e-10 of a peak after a
+        # run: measured, also before issue 12), and a campaign's rows must not
+        with _one_blas_thread():
+            for c in todo:
+                finished(c, _worker_case(spec, c, bag_root))
     else:
         _need()
         from dask.distributed import Client, LocalCluster, as_completed
@@ -169,6 +173,15 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, scheduler: Optional
     summary["wall_s"] = wall
     summary["cases_per_min"] = 60 * summary["done"] / wall if wall > 0 else 0.0
     return summary
+
+
+def _one_blas_thread():
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # (the campaign extra brings it)
+        import contextlib
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=1, user_api="blas")
 
 
 class _Bar:

@@ -30,6 +30,18 @@ _BASES: "OrderedDict[str, ModalBasis]" = OrderedDict()  # decompositions, by mat
 _TABLES: OrderedDict = OrderedDict()
 
 
+def _one_blas_thread():
+    """BLAS limited to one thread (threadpoolctl, where installed): the block tables are
+    BLAS products, and OpenBLAS's blocking, so their round-off, depends on its threads
+    (measured: 1e-10 of a peak after a 7 m run at 1 against 2 threads)."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        import contextlib
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=1, user_api="blas")
+
+
 def _cached_basis(M, C, K, cutoff_hz, zone, mirror) -> tuple[ModalBasis, str]:
     key = hashlib.sha1()
     for A in (M, C, K):
@@ -136,7 +148,8 @@ class ModalStepper:
         key = (basis_key, sim.dt, bool(sc.integrator.contact_predictor), self.paired,
                self.k_mid, np.asarray(row_dofs).tobytes())
         if key not in _TABLES:
-            _TABLES[key] = self._block_tables(BLOCK_STEPS)
+            with _one_blas_thread():  # the same round-off whatever the process's BLAS threads
+                _TABLES[key] = self._block_tables(BLOCK_STEPS)
             while len(_TABLES) > 4:
                 _TABLES.popitem(last=False)
         _TABLES.move_to_end(key)

@@ -55,9 +55,14 @@ def test_a_bad_spec_fails_before_any_work(tmp_path, axes, match):
 def test_a_two_worker_local_cluster_equals_the_serial_run(tmp_path):
     spec = spec_from_mapping(SMALL, "small")
     assert len(spec.cases) == 8
-    serial = run_campaign(spec, tmp_path / "serial", serial=True, progress=False)
+    # serial: `rail-dyn campaign --serial` in a process of its own (this one holds other
+    # tests' caches, built with other BLAS threads: round-off, see campaign_runner)
+    run = subprocess.run([sys.executable, "-m", "rail_dyn.cli", "campaign",
+                          str(_spec_file(tmp_path, SMALL)), "--out", str(tmp_path / "serial"),
+                          "--serial"], capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert run.returncode == 0 and "8 cases run" in run.stdout, run.stderr
     par = run_campaign(spec, tmp_path / "dask", workers=2, progress=False)
-    assert serial["done"] == par["done"] == 8 and not par["failed"]
+    assert par["done"] == 8 and not par["failed"]
     a, b = _rows(tmp_path / "serial"), _rows(tmp_path / "dask")
     assert a == b and len(a) == 8 * 4  # four wheel passages a case
     # the flat read by the detector, scored against the truth, in every case
@@ -70,7 +75,7 @@ def test_a_two_worker_local_cluster_equals_the_serial_run(tmp_path):
 def _spec_file(tmp_path, data):
     import yaml
     p = tmp_path / "spec.yaml"
-    p.write_text(yaml.safe_dump(data))
+    p.write_text(yaml.safe_dump(data, sort_keys=False))
     return p
 
 
