@@ -45,6 +45,10 @@ NODE_PARAMS = (
               "to be still for 1 s), so that they get the run from its first sample (volatile "
               "topics); 0: start at once",
               lower=0.0, upper=60.0),
+    ParamSpec("min_subscribers", 0, "integer", "within match_wait_s, also wait until at least "
+              "this many subscribers have matched a wayside output (rail-dyn wayside passes 1: "
+              "its detector is subscribed before the simulator starts, and a new participant "
+              "may not yet see it in the graph)", lower=0, upper=1000),
 )
 
 

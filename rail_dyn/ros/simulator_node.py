@@ -59,6 +59,7 @@ class SimulatorNode(Node):
         self.bag_dir = node_values["record_bag"]
         self.pace = node_values["pace"]
         self.match_wait_s = node_values["match_wait_s"]
+        self.min_subscribers = int(node_values["min_subscribers"])
         if self.bag_dir:
             self.bag = BagWriter(self.bag_dir)  # refuses an existing directory, before set-up
         else:
@@ -93,7 +94,10 @@ class SimulatorNode(Node):
                     pending.append(name)
             if counts != seen:
                 seen, last_change = counts, time.monotonic()
-            if not pending and time.monotonic() - last_change >= settle_s:
+            matched = max((p.get_subscription_count() for n, p in self.sink.pubs.items()
+                           if n != "/clock"), default=0)
+            if (not pending and time.monotonic() - last_change >= settle_s
+                    and matched >= self.min_subscribers):
                 break
             time.sleep(0.02)
         if pending:

@@ -111,7 +111,7 @@ def run_wayside(scenario: str, overrides: dict, *, namespace: str = "/rail_dyn",
             if time.monotonic() - t0 > 60:
                 raise RailDynError("the impact detector did not subscribe within 60 s")
         sim = subprocess.Popen(py + ["rail_dyn.ros.simulator_node"] + _ros_args(
-            namespace, "--params-file", str(pfile)), env=env)
+            namespace, "--params-file", str(pfile), "-p", "min_subscribers:=1"), env=env)
         procs.append(sim)
         say(f"  started rail_dyn_simulator (pid {sim.pid}), recording {bag}")
         while sim.poll() is None and not stop():
