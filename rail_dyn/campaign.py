@@ -36,7 +36,7 @@ import numpy as np
 
 from .errors import ScenarioError
 from .scenario import load_scenario
-from .yaml_input import load_yaml_file
+from .yaml_input import builtin_or_path, load_yaml_file
 
 __all__ = ["CampaignSpec", "Case", "load_spec", "spec_from_mapping", "run_case",
            "builtin_campaigns", "CAMPAIGN_DIR"]
@@ -72,9 +72,7 @@ def builtin_campaigns() -> list[str]:
 
 def load_spec(source: str | Path) -> CampaignSpec:
     """A built-in campaign by name, or a SPEC YAML file."""
-    p = Path(source)
-    if not p.suffix and (CAMPAIGN_DIR / f"{source}.yaml").is_file():
-        p = CAMPAIGN_DIR / f"{source}.yaml"
+    p = builtin_or_path(source, CAMPAIGN_DIR)
     if not p.is_file():
         raise ScenarioError(f"campaign {str(source)!r}: no such file or built-in; built-ins: "
                             f"{', '.join(builtin_campaigns())}")
@@ -169,10 +167,6 @@ def spec_from_mapping(data: Mapping, name: str = "campaign") -> CampaignSpec:
     return CampaignSpec(name, base, out, tuple(axes), det, det_params,
                         bool(record.get("bags", False)), float(rate),
                         str(data.get("description", "")))
-
-
-def _as_dict(x) -> dict:
-    return dict(x)
 
 
 def run_case(spec: CampaignSpec, case: Case, bag_dir: Optional[str] = None) -> dict:

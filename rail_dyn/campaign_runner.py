@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Callable, Optional
 
 from .campaign import CampaignSpec, run_case
+from .modal_stepper import _one_blas_thread
 from .errors import RailDynError
 
 __all__ = ["run_campaign", "CampaignSummary", "read_results"]
@@ -168,20 +169,10 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, scheduler: Optional
             client.close()
             if cluster is not None:
                 cluster.close()
-    bar.close()
     wall = time.perf_counter() - t0
     summary["wall_s"] = wall
     summary["cases_per_min"] = 60 * summary["done"] / wall if wall > 0 else 0.0
     return summary
-
-
-def _one_blas_thread():
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:  # (the campaign extra brings it)
-        import contextlib
-        return contextlib.nullcontext()
-    return threadpool_limits(limits=1, user_api="blas")
 
 
 class _Bar:
@@ -200,6 +191,3 @@ class _Bar:
         end = "\n" if self.n == self.total else ""
         print(f"\r  {self.n}/{self.total} cases, {el:.0f} s, ETA {eta:.0f} s", end=end,
               file=sys.stderr, flush=True)
-
-    def close(self) -> None:
-        pass

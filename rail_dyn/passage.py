@@ -23,7 +23,7 @@ before any work) and yields the site's samples in time order (:meth:`Passage.str
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Callable, Iterator, Optional
 
 import numpy as np
@@ -138,7 +138,7 @@ class WheelTruth:
     nominal_n: float      # static wheel load
     peak_n: float         # largest contact force, any step, over the measuring zone
     peak_time_s: float
-    enter_s: float        # the wheel's leading... (its contact point) enters the zone
+    enter_s: float        # the wheel's contact point enters the zone
     leave_s: float
 
     @property
@@ -166,7 +166,6 @@ class Passage:
     lead_m: float
     tail_m: float
     half_window_m: float
-    group_sims: list = field(default_factory=list)
 
     @property
     def dt(self) -> float:
@@ -210,7 +209,6 @@ class Passage:
         running peak is reset at each wheel's entry into the zone and read at its exit (both
         on output steps); their time is the output sample's with the largest force."""
         sim = self.simulation(g)
-        self.group_sims.append(sim.system.n_units)
         zs = self._zone_steps(g, sim)
         n, k0, e = self.counts[g.index], self.starts[g.index], self.every
         cuts = sorted({int(c) for c in zs.ravel()} | {0, n})

@@ -21,7 +21,7 @@ from .errors import ScenarioError, ScenarioWarning
 from .hertz import HertzContact, hertz_contact
 from .params import ContactParams, IntegratorParams, TrackParams, VehicleParams
 from .schema import build, param
-from .yaml_input import load_yaml_file
+from .yaml_input import builtin_or_path, load_yaml_file
 
 #: ROS 2 name rules for one token (ros2-notes: alphanumerics and '_', no leading digit, no
 #: repeated '_'); at most 100 characters
@@ -346,9 +346,7 @@ def load_scenario(name_or_path: str | Path, overrides: Optional[Mapping[str, Any
         ScenarioError: unknown scenario, unreadable YAML, or any invalid field (the message
             names the field, the value and the allowed range).
     """
-    path = Path(name_or_path)
-    if not path.suffix and (SCENARIO_DIR / f"{name_or_path}.yaml").exists():
-        path = SCENARIO_DIR / f"{name_or_path}.yaml"
+    path = builtin_or_path(name_or_path, SCENARIO_DIR)
     if not path.exists():
         raise ScenarioError(f"scenario {str(name_or_path)!r}: no such file or built-in scenario; "
                             f"built-in: {', '.join(builtin_scenarios())}")

@@ -12,7 +12,8 @@ import yaml
 
 from .errors import ScenarioError
 
-__all__ = ["load_yaml_file", "load_yaml_value", "short", "MAX_FILE_BYTES", "MAX_STRING_CHARS"]
+__all__ = ["load_yaml_file", "load_yaml_value", "short", "MAX_FILE_BYTES", "MAX_STRING_CHARS",
+           "builtin_or_path"]
 
 #: a scenario file is a few kB; 1 MiB leaves room for long sensor lists
 MAX_FILE_BYTES = 1 << 20
@@ -87,3 +88,12 @@ def load_yaml_value(text: str, where: str):
         raise ScenarioError(f"{where}: {len(text)} characters; allowed: at most "
                             f"{MAX_STRING_CHARS}")
     return _load(text, where)
+
+
+def builtin_or_path(source, directory: Path) -> Path:
+    """``directory/<source>.yaml`` where ``source`` is a bare name of a file there (a
+    built-in), else ``source`` as a path."""
+    p = Path(source)
+    if not p.suffix and (Path(directory) / f"{source}.yaml").is_file():
+        return Path(directory) / f"{source}.yaml"
+    return p
