@@ -116,6 +116,7 @@ class ContactModel:
         self.k_spring = static_load / np.maximum(d0[..., None] - self.circle_gap, 0).sum(-1)
         self.centre = n_half
         self.rail_of_wheel = rail_of_wheel(len(wheels))
+        self._packed: dict = {}  # wheel -> its surface's arrays for the compiled gap
 
     def rigid_rail_patch(self, load: float) -> tuple[float, np.ndarray]:
         """(approach, sub-spring forces) of a round wheel pressed by ``load`` (N) on a rigid,
@@ -140,6 +141,19 @@ class ContactModel:
         if surf.empty or not surf.near(theta, self.s[-1] / self.R):
             return self.circle_gap
         return self.wheel_gap_many(i, np.array([theta]))[0]
+
+    def wheel_gap_compiled(self, i: int, thetas: np.ndarray) -> np.ndarray:
+        """:meth:`wheel_gap_many` in numba (``kernels/wheel_gap.py``), for the numba kernels'
+        geometry; the NumPy one is the reference and the path without numba."""
+        from .kernels.wheel_gap import wheel_gap_many
+        packed = self._packed.get(i)
+        if packed is None:
+            packed = self._packed[i] = self.wheels[i].packed()
+        th = np.ascontiguousarray(thetas, dtype=float)
+        out = np.empty((th.size, self.s.size))
+        wheel_gap_many(th, self.s, float(self.R), *packed, float(self.profile_factor),
+                       self.round_gap, out)
+        return out
 
     def wheel_gap_many(self, i: int, thetas: np.ndarray) -> np.ndarray:
         """:meth:`wheel_gap` for many rolled angles at once: (len(thetas), n)."""

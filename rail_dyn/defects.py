@@ -278,6 +278,22 @@ class WheelSurface:
         ph = rng.uniform(0, 2 * math.pi, orders.size)
         return (amp[:, None] * np.cos(orders[:, None] * phi[None, :] + ph[:, None])).sum(0)
 
+    def packed(self) -> tuple[np.ndarray, np.ndarray]:
+        """(local defects a row each, periodic table or empty): the arrays of the compiled
+        deviation (``kernels/wheel_gap.py``), same quantities as :meth:`deviation` uses."""
+        rows = []
+        for d in self.local:
+            centre = d.first_contact_m / self.R
+            if isinstance(d, WheelFlat):
+                phi_f = math.asin(d.length_m / (2 * self.R))
+                rows.append((0.0 if d.shape == "fresh" else 1.0, centre, phi_f,
+                             d.length_m**2 / (16 * self.R), 0.0))
+            else:
+                rows.append((2.0, centre, d.length_m, d.depth_m, d.edge_fraction))
+        local = np.array(rows, dtype=float).reshape(-1, 5)
+        table = self.table if self.table is not None else np.zeros(0)
+        return local, table
+
     def near(self, theta, half_angle: float):
         """Whether any defect can touch the contact window theta +- half_angle (rad); theta a
         float (-> bool) or an array of rolled angles (-> bool array)."""

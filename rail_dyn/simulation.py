@@ -264,7 +264,7 @@ class Simulation:
         for i in wheels:
             sel = near[("w", i)][:k]
             if sel.any():
-                off[sel, slot[i]] = con.wheel_gap_many(i, th[:k][sel])
+                off[sel, slot[i]] = con.wheel_gap_compiled(i, th[:k][sel])
         for i in rails:
             rail = con.rails[con.rail_of_wheel[i]]
             xw = self.scenario.vehicle_start_m + travel[:k] + sysm.vehicle.x_offset[i]

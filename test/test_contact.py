@@ -181,3 +181,27 @@ def test_the_hertz_patch_keeps_a_defect_s_true_depth():
     # away from the flat the gap is the scaled circle
     far = np.abs(plain.s) > 0.03
     assert np.allclose(g1[far], 1.8 * g0[far], rtol=1e-12)
+
+
+@pytest.mark.skipif(not __import__("rail_dyn.kernels", fromlist=["have_numba"]).have_numba(),
+                    reason="numba (the fast extra) not installed")
+@pytest.mark.parametrize("profile_factor", [1.0, 1.3])
+def test_the_compiled_wheel_gap_is_the_numpy_one(profile_factor):
+    """kernels/wheel_gap.py (the numba kernels' geometry) against ContactModel.wheel_gap_many
+    on a wheel with every wheel defect kind, over two revolutions and across the wrap."""
+    from rail_dyn.defects import OutOfRound, WheelShelling
+    defects = [WheelFlat(type="wheel_flat", wheel="w1_left", length_m=0.06, first_contact_m=0.01),
+               WheelFlat(type="wheel_flat", wheel="w1_left", length_m=0.04, shape="rounded",
+                         first_contact_m=2.0),
+               WheelShelling(type="wheel_shelling", wheel="w1_left", length_m=0.03,
+                             depth_m=6e-4, first_contact_m=2 * math.pi * R - 0.005),
+               OutOfRound(type="out_of_round", wheel="w1_left", orders=(1, 3),
+                          amplitudes_m=(2e-4, 5e-5), phases_deg=(10.0, 40.0))]
+    for wheel in (defects, defects[:3], defects[3:]):
+        m = make(wheel)
+        m.profile_factor, m.circle_gap = profile_factor, profile_factor * m.round_gap
+        th = np.linspace(-0.1, 4 * np.pi + 0.1, 8001)
+        want = m.wheel_gap_many(0, th)
+        got = m.wheel_gap_compiled(0, th)
+        assert np.abs(got - want).max() < 1e-13
+        assert np.ptp(want - m.circle_gap) > 1e-4  # the defects are in the sample
