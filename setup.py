@@ -10,7 +10,8 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(exclude=["test", "test.*"]),
-    package_data={"rail_dyn": ["scenarios/*.yaml", "trains/*.yaml", "validation/track_v3/*"]},
+    package_data={"rail_dyn": ["scenarios/*.yaml", "trains/*.yaml", "campaigns/*.yaml",
+                               "validation/track_v3/*"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
@@ -40,7 +41,7 @@ setup(
     tests_require=["pytest"],
     entry_points={
         "console_scripts": [
-            "rail-dyn = rail_dyn.cli:main",
+            "rail-dyn = rail_dyn.service.cli:main",
             # ros2 run rail_dyn rail_dyn_simulator / rail_dyn_impact_detector (prefixed: pip
             # puts them on PATH)
             "rail_dyn_simulator = rail_dyn.ros.simulator_node:main",

@@ -16,8 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rail_dyn.impact_detector import WheelPassage
-from rail_dyn.schema import param
+from rail_dyn.wayside.impact_detector import WheelPassage
+from rail_dyn.model.schema import param
 
 
 @dataclass(frozen=True)

@@ -2,8 +2,8 @@
 QoS (``qos``), the topic table (``topics``), message builders (``messages``), rosbag2 MCAP bags
 (``bag``) and reading them back (``replay``).
 
-May import nothing from ``rail_dyn``; ``rail_dyn.sim_service`` (the publishing loop) imports
-this package, the model never does.
+May import nothing from ``rail_dyn``; ``rail_dyn.service`` (the publishing loops) imports this
+package, the model never does.
 """
 
 __all__ = ["typestore", "qos", "topics", "messages", "bag", "replay"]

@@ -23,7 +23,7 @@ from typing import Iterator, NamedTuple
 import yaml
 from mcap.reader import NonSeekingReader, make_reader
 
-from rail_dyn.errors import RailDynError
+from rail_dyn.model.errors import RailDynError
 
 from .mcap_writer import McapWriter
 from .qos import qos_yaml
@@ -39,7 +39,7 @@ _DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 
 
 class BagError(RailDynError):
-    """A bag that cannot be written or read (a :class:`~rail_dyn.errors.RailDynError`, like
+    """A bag that cannot be written or read (a :class:`~rail_dyn.model.errors.RailDynError`, like
     every error the project raises on purpose)."""
 
 

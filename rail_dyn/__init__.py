@@ -11,14 +11,14 @@ SI units inside; wheel columns ``w1_left, w1_right, w2_left, w2_right`` (w1 lead
 displacements positive down. This package never imports ROS.
 """
 
-from .errors import RailDynError, ScenarioError
-from .outputs import Result
-from .params import RAIL_NAMES, WHEEL_NAMES
-from .receptance import receptance
-from .scenario import Scenario, builtin_scenarios, default_dt, load_scenario
-from .simulation import Simulation
-from .statics import StaticState, solve_static
-from .system import CoupledSystem
+from .model.errors import RailDynError, ScenarioError
+from .stepping.outputs import Result
+from .model.params import RAIL_NAMES, WHEEL_NAMES
+from .model.receptance import receptance
+from .model.scenario import Scenario, builtin_scenarios, default_dt, load_scenario
+from .stepping.simulation import Simulation
+from .model.statics import StaticState, solve_static
+from .model.system import CoupledSystem
 
 __all__ = ["load_scenario", "Simulation", "static_equilibrium", "receptance", "Scenario",
            "Result", "StaticState", "RailDynError", "ScenarioError", "WHEEL_NAMES",

@@ -11,7 +11,7 @@ _REFERENCE: dict = {}
 
 
 def reference_run(name: str, every: int = 5, **overrides):
-    """The reference kernel's :class:`~rail_dyn.outputs.Result` of scenario ``name`` with
+    """The reference kernel's :class:`~rail_dyn.stepping.outputs.Result` of scenario ``name`` with
     ``overrides`` (and no sleeper outputs), run once a session; callers must not modify it."""
     key = (name, every, tuple(sorted(overrides.items())))
     if key not in _REFERENCE:

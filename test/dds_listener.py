@@ -12,7 +12,7 @@ from msg_adapters.dds import DdsNode
 from msg_adapters.dds_types import dds_type
 from msg_adapters.topics import SUBSCRIBER_DEPTH, Topic
 from rail_dyn import load_scenario
-from rail_dyn.sim_service import SimulatorService
+from rail_dyn.service.sim_service import SimulatorService
 
 
 def main(scenario: str, out: str, idle: float) -> int:

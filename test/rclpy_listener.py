@@ -19,7 +19,7 @@ from msg_adapters.topics import SUBSCRIBER_DEPTH, impacts_topic, resolve
 from rail_dyn import load_scenario
 from rail_dyn.ros.detector_node import SUMMARY_NAME
 from rail_dyn.ros.qos_map import msg_class, to_rclpy
-from rail_dyn.sim_service import service_topics
+from rail_dyn.service.sim_service import service_topics
 
 
 def main(scenario: str, namespace: str, out: str, idle: float) -> int:

@@ -19,7 +19,7 @@ from msg_adapters import messages as mk
 from msg_adapters.bag import BagWriter, mcap_path, read_bag, recover
 from msg_adapters.typestore import TYPES, msgdef, serialize, type_hash
 from rail_dyn import load_scenario
-from rail_dyn.sim_service import SimulatorService, StopOnSignal
+from rail_dyn.service.sim_service import SimulatorService, StopOnSignal
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -166,7 +166,7 @@ def test_bag_refuses_to_overwrite(tmp_path):
 
 def _start_run(out, distance="6.0"):
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    return subprocess.Popen([sys.executable, "-m", "rail_dyn.cli", "run", "wayside_wheel_flat",
+    return subprocess.Popen([sys.executable, "-m", "rail_dyn", "run", "wayside_wheel_flat",
                              "--set", f"distance_m={distance}", "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, cwd=ROOT)
 
@@ -246,17 +246,51 @@ def test_killed_run_is_readable_and_recoverable(tmp_path):
     assert info["message_count"] == n
 
 
-def test_model_never_imports_ros_or_adapters():
-    allowed = {"sim_service.py", "train_service.py", "wayside_replay.py", "wayside_live.py",
-               "cli.py",
-               "bench_end_to_end.py", "bench_train.py", "campaign.py"}  # the outer layer
-    allowed |= {p.name for p in (ROOT / "rail_dyn" / "ros").glob("*.py")}
-    for p in (ROOT / "rail_dyn").rglob("*.py"):
-        if p.name in allowed:
+#: what each folder of rail_dyn may import (besides itself): the layers of README "Layout"
+LAYERS = {"model": set(), "stepping": {"model"}, "wayside": {"model"},
+          "validation": {"model", "stepping", "wayside", "service"}}
+OUTSIDE = ("msg_adapters", "rclpy", "cyclonedds")  # the service and ros folders' only
+FOLDERS = set(LAYERS) | {"service", "ros"}
+
+
+def _imports(path: Path) -> list[str]:
+    """Every module ``path`` imports (function-level ones too), as dotted absolute names."""
+    pkg = list(path.relative_to(ROOT).with_suffix("").parts[:-1])
+    out = []
+    for ln in path.read_text().splitlines():
+        words = ln.strip().split()
+        if len(words) < 2 or words[0] not in ("import", "from"):
             continue
-        imports = [ln for ln in p.read_text().splitlines()
-                   if ln.lstrip().startswith(("import ", "from "))]
-        assert not any("msg_adapters" in ln or "rclpy" in ln for ln in imports), p
+        name = words[1]
+        if name.startswith("."):
+            dots = len(name) - len(name.lstrip("."))
+            base = pkg[:len(pkg) - dots + 1]
+            rest = name.lstrip(".")
+            if not rest:  # from . import a, b: modules of that package
+                out += [".".join(base + [w.strip(",()")]) for w in words[3:]
+                        if w.strip(",()") and w != "as"]
+                continue
+            name = ".".join(base + [rest])
+        out.append(name)
+    return out
+
+
+def test_layers_import_only_downwards():
+    """model knows nothing of stepping, the detector or ROS; stepping and the detector only of
+    the model; only service/ and ros/ touch msg_adapters, rclpy or DDS (README "Layout")."""
+    seen = set()
+    for folder, allowed in LAYERS.items():
+        for p in (ROOT / "rail_dyn" / folder).rglob("*.py"):
+            for name in _imports(p):
+                seen.add(name)
+                assert not name.startswith(OUTSIDE), (p, name)
+                parts = name.split(".")
+                if parts[0] == "rail_dyn" and len(parts) > 1 and parts[1] in FOLDERS:
+                    assert parts[1] == folder or parts[1] in allowed, (p, name)
+    # the parser sees relative imports: the checks ran on real import lines
+    assert "rail_dyn.model.scenario" in seen and "rail_dyn.stepping.simulation" in seen
+    for p in (ROOT / "rail_dyn").glob("*.py"):  # the package's own: the public API
+        assert not any(n.startswith(OUTSIDE) for n in _imports(p)), p
 
 
 @pytest.mark.slow
@@ -265,7 +299,7 @@ def test_example_bag_regenerates_byte_for_byte(tmp_path):
     it again gives the same files, byte for byte (no clock time in them, issue 13)."""
     ref = ROOT / "bags" / "wayside_wheel_flat"
     out = tmp_path / "wayside_wheel_flat"  # the same name: it is written into the files
-    p = subprocess.run([sys.executable, "-m", "rail_dyn.cli", "run", "wayside_wheel_flat",
+    p = subprocess.run([sys.executable, "-m", "rail_dyn", "run", "wayside_wheel_flat",
                         "--set", "integrator.kernel=reference", "--out", str(out)],
                        capture_output=True, text=True, cwd=ROOT, timeout=600)
     assert p.returncode == 0, p.stderr

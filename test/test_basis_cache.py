@@ -4,10 +4,10 @@ with the same answers; a damaged file is recomputed; RAIL_DYN_CACHE=off writes n
 import numpy as np
 import pytest
 
-from rail_dyn import modal_stepper
-from rail_dyn.kernels import have_numba
-from rail_dyn.scenario import load_scenario
-from rail_dyn.simulation import Simulation
+from rail_dyn.stepping import modal_stepper
+from rail_dyn.stepping.kernels import have_numba
+from rail_dyn.model.scenario import load_scenario
+from rail_dyn.stepping.simulation import Simulation
 
 pytestmark = pytest.mark.skipif(not have_numba(), reason="the modal kernel needs numba")
 

@@ -1,7 +1,7 @@
 """``rail-dyn bench`` runs every path on a case and writes its table (no timing asserted:
 the numbers are measurements on a shared machine, see docs/performance.md)."""
 
-from rail_dyn.bench import PATHS, markdown, run_bench
+from rail_dyn.service.bench import PATHS, markdown, run_bench
 
 
 def test_bench_reports_every_path_with_ratios():
@@ -20,6 +20,6 @@ def test_bench_reports_every_path_with_ratios():
 
 
 def test_bench_refuses_a_step_count_below_one(capsys):
-    from rail_dyn.cli import main
+    from rail_dyn.service.cli import main
     assert main(["bench", "--steps", "0"]) == 2
     assert "--steps: got 0; allowed: >= 1" in capsys.readouterr().err

@@ -17,8 +17,8 @@ pytest.importorskip("dask.distributed", reason="the campaign extra: pip install 
 pytest.importorskip("pyarrow")
 
 from rail_dyn import ScenarioError  # noqa: E402
-from rail_dyn.campaign import spec_from_mapping  # noqa: E402
-from rail_dyn.campaign_runner import read_results, run_campaign  # noqa: E402
+from rail_dyn.service.campaign import spec_from_mapping  # noqa: E402
+from rail_dyn.service.campaign_runner import read_results, run_campaign  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -45,7 +45,7 @@ def test_a_bad_spec_fails_before_any_work(tmp_path, axes, match):
     with pytest.raises(ScenarioError, match=match):
         spec_from_mapping({"base": "wayside_wheel_flat", "axes": axes})
     spec = _spec_file(tmp_path, {"base": "wayside_wheel_flat", "axes": axes})
-    run = subprocess.run([sys.executable, "-m", "rail_dyn.cli", "campaign", str(spec), "--out",
+    run = subprocess.run([sys.executable, "-m", "rail_dyn", "campaign", str(spec), "--out",
                           str(tmp_path / "out")], capture_output=True, text=True, cwd=ROOT)
     assert run.returncode == 2 and re.search(match, run.stderr), run.stderr
     assert not (tmp_path / "out").exists()  # nothing written
@@ -57,7 +57,7 @@ def test_a_two_worker_local_cluster_equals_the_serial_run(tmp_path):
     assert len(spec.cases) == 8
     # serial: `rail-dyn campaign --serial` in a process of its own (this one holds other
     # tests' caches, built with other BLAS threads: round-off, see campaign_runner)
-    run = subprocess.run([sys.executable, "-m", "rail_dyn.cli", "campaign",
+    run = subprocess.run([sys.executable, "-m", "rail_dyn", "campaign",
                           str(_spec_file(tmp_path, SMALL)), "--out", str(tmp_path / "serial"),
                           "--serial"], capture_output=True, text=True, cwd=ROOT, timeout=600)
     assert run.returncode == 0 and "8 cases run" in run.stdout, run.stderr
@@ -87,7 +87,7 @@ def _case_files(out):
 def test_a_killed_campaign_resumes_where_it_stopped(tmp_path):
     spec = _spec_file(tmp_path, SMALL)
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "rail_dyn.cli", "campaign", str(spec), "--out", str(out),
+    cmd = [sys.executable, "-m", "rail_dyn", "campaign", str(spec), "--out", str(out),
            "--serial"]
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, cwd=ROOT)
     t0 = time.monotonic()
@@ -112,7 +112,7 @@ def test_a_worker_killed_mid_campaign_its_cases_rerun_elsewhere(tmp_path):
     spec = _spec_file(tmp_path, dict(SMALL, axes=dict(SMALL["axes"], **{
         "track.pad.stiffness_n_per_m": [1.8e8, 2.2e8]})))  # 16 cases
     out = tmp_path / "out"
-    p = subprocess.Popen([sys.executable, "-m", "rail_dyn.cli", "campaign", str(spec),
+    p = subprocess.Popen([sys.executable, "-m", "rail_dyn", "campaign", str(spec),
                           "--out", str(out), "--workers", "2"], stdout=subprocess.PIPE,
                          stderr=subprocess.STDOUT, cwd=ROOT, text=True)
     t0 = time.monotonic()
@@ -130,7 +130,7 @@ def test_a_worker_killed_mid_campaign_its_cases_rerun_elsewhere(tmp_path):
 
 
 BOOM = '''
-from rail_dyn.impact_detector import DetectorParams, StreamingDetector
+from rail_dyn.wayside.impact_detector import DetectorParams, StreamingDetector
 
 
 class Boom(StreamingDetector):
@@ -159,7 +159,7 @@ def test_a_case_that_raises_is_recorded_and_the_campaign_goes_on(tmp_path):
 
 
 def test_the_builtin_campaigns_expand_and_check():
-    from rail_dyn.campaign import load_spec
+    from rail_dyn.service.campaign import load_spec
     fs = load_spec("flat_speed_sweep")
     assert len(fs.cases) == 80 and fs.axes == ("defects.0.length_m", "speed_kmh")
     dc = load_spec("detector_calibration")

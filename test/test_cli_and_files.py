@@ -5,13 +5,13 @@ import sys
 from pathlib import Path
 
 import rail_dyn
-from rail_dyn.paramfile import render_parameters
+from rail_dyn.model.paramfile import render_parameters
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def cli(*args):
-    return subprocess.run([sys.executable, "-m", "rail_dyn.cli", *args], capture_output=True,
+    return subprocess.run([sys.executable, "-m", "rail_dyn", *args], capture_output=True,
                           text=True, timeout=300)
 
 

@@ -1,4 +1,4 @@
-"""Trains (rail_dyn/consist.py): cars, trucks, wheel addresses, the defect population and the
+"""Trains (rail_dyn/model/consist.py): cars, trucks, wheel addresses, the defect population and the
 errors a bad consist gets before any work."""
 
 import math
@@ -6,7 +6,7 @@ import math
 import pytest
 
 from rail_dyn import ScenarioError
-from rail_dyn.consist import CAR_TYPES, LB_KG, load_train, train_from_mapping
+from rail_dyn.model.consist import CAR_TYPES, LB_KG, load_train, train_from_mapping
 
 G = 9.81
 FT = 0.3048

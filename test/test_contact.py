@@ -6,11 +6,12 @@ import numpy as np
 import pytest
 
 from rail_dyn import load_scenario
-from rail_dyn.contact import ContactModel
-from rail_dyn.hertz import hertz_contact
-from rail_dyn.system import CoupledSystem
-from rail_dyn.defects import (CrushedHead, RailJoint, RailRoughness, RailSurface, WheelFlat,
-                              WheelSurface, fra_psd, GAP_DEPTH_M)
+from rail_dyn.model.contact import ContactModel, half_window
+from rail_dyn.model.params import have_numba
+from rail_dyn.model.hertz import hertz_contact
+from rail_dyn.model.system import CoupledSystem
+from rail_dyn.model.defects import (CrushedHead, RailJoint, RailRoughness, RailSurface,
+                                    WheelFlat, WheelSurface, fra_psd, GAP_DEPTH_M)
 from rail_dyn.validation import analytic as an
 
 R, C_H, P0 = 0.4572, 0.9e11, 148376.25
@@ -109,7 +110,7 @@ def test_separation_gives_zero_force():
 
 def test_scenario_window_grows_with_long_flats():
     sc = load_scenario("paper_wheel_flat", {"defects.0.length_m": 0.1})
-    assert sc.contact_half_window() == pytest.approx(0.07)
+    assert half_window(sc.contact, sc.defects) == pytest.approx(0.07)
 
 
 # ---- the contact patch against Hertz (contact.patch)
@@ -183,13 +184,14 @@ def test_the_hertz_patch_keeps_a_defect_s_true_depth():
     assert np.allclose(g1[far], 1.8 * g0[far], rtol=1e-12)
 
 
-@pytest.mark.skipif(not __import__("rail_dyn.kernels", fromlist=["have_numba"]).have_numba(),
+@pytest.mark.skipif(not have_numba(),
                     reason="numba (the fast extra) not installed")
 @pytest.mark.parametrize("profile_factor", [1.0, 1.3])
 def test_the_compiled_wheel_gap_is_the_numpy_one(profile_factor):
     """kernels/wheel_gap.py (the numba kernels' geometry) against ContactModel.wheel_gap_many
     on a wheel with every wheel defect kind, over two revolutions and across the wrap."""
-    from rail_dyn.defects import OutOfRound, WheelShelling
+    from rail_dyn.model.defects import OutOfRound, WheelShelling
+    from rail_dyn.stepping.kernels.wheel_gap import compiled_wheel_gap
     defects = [WheelFlat(type="wheel_flat", wheel="w1_left", length_m=0.06, first_contact_m=0.01),
                WheelFlat(type="wheel_flat", wheel="w1_left", length_m=0.04, shape="rounded",
                          first_contact_m=2.0),
@@ -202,6 +204,6 @@ def test_the_compiled_wheel_gap_is_the_numpy_one(profile_factor):
         m.profile_factor, m.circle_gap = profile_factor, profile_factor * m.round_gap
         th = np.linspace(-0.1, 4 * np.pi + 0.1, 8001)
         want = m.wheel_gap_many(0, th)
-        got = m.wheel_gap_compiled(0, th)
+        got = compiled_wheel_gap(m, 0, th)
         assert np.abs(got - want).max() < 1e-13
         assert np.ptp(want - m.circle_gap) > 1e-4  # the defects are in the sample

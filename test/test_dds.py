@@ -23,7 +23,7 @@ from msg_adapters.qos import reliable  # noqa: E402
 from msg_adapters.topics import Topic  # noqa: E402
 from msg_adapters.typestore import TYPES, serialize, type_hash  # noqa: E402
 from rail_dyn import load_scenario  # noqa: E402
-from rail_dyn.sim_service import service_topics  # noqa: E402
+from rail_dyn.service.sim_service import service_topics  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 DOMAIN = str(150 + os.getpid() % 80)
@@ -103,7 +103,7 @@ def _env():
 
 
 def _sim(out=None, distance="6.6", pace=None):
-    cmd = [sys.executable, "-m", "rail_dyn.cli", "run", "wayside_wheel_flat", "--transport",
+    cmd = [sys.executable, "-m", "rail_dyn", "run", "wayside_wheel_flat", "--transport",
            "dds", "--set", f"distance_m={distance}"]
     if pace:  # simulated seconds per wall second: the run lasts 0.2376 s / pace
         cmd += ["--pace", pace]
@@ -114,7 +114,7 @@ def _sim(out=None, distance="6.6", pace=None):
 
 
 def _detector(idle="3"):
-    return subprocess.Popen([sys.executable, "-m", "rail_dyn.cli", "detect", "--live", "--json",
+    return subprocess.Popen([sys.executable, "-m", "rail_dyn", "detect", "--live", "--json",
                              "--idle-timeout", idle], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, env=_env(), cwd=ROOT)
 
@@ -163,7 +163,7 @@ def test_every_sample_arrives_and_live_detector_equals_offline(tmp_path, monkeyp
         assert got[topic] == payloads, f"{topic}: {len(got[topic])} of {len(payloads)}"
     live = json.loads(d_out)["passages"]
     offline = json.loads(subprocess.run(
-        [sys.executable, "-m", "rail_dyn.cli", "detect", str(bag), "--json"],
+        [sys.executable, "-m", "rail_dyn", "detect", str(bag), "--json"],
         capture_output=True, text=True, cwd=ROOT, check=True).stdout)["passages"]
     keys = ("wheel", "side", "level", "peak_kn", "nominal_kn", "impact_ratio", "speed_kmh")
     assert [{k: r[k] for k in keys} for r in live] == \
@@ -231,7 +231,7 @@ def test_live_detector_waits_for_a_silent_publisher(tmp_path, monkeypatch):
     n_cribs = sum(m.topic == "/rail_dyn/wayside/cribs" for m in msgs)
     assert f"publisher finished the run: {n_cribs} crib samples received" in d_err, d_err
     offline = json.loads(subprocess.run(
-        [sys.executable, "-m", "rail_dyn.cli", "detect", str(bag), "--json"],
+        [sys.executable, "-m", "rail_dyn", "detect", str(bag), "--json"],
         capture_output=True, text=True, cwd=ROOT, check=True).stdout)["passages"]
     keys = ("wheel", "side", "level", "peak_kn", "nominal_kn", "impact_ratio", "speed_kmh")
     assert [{k: r[k] for k in keys} for r in json.loads(d_out)["passages"]] == \

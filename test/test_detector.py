@@ -10,9 +10,10 @@ import pytest
 from conftest import play_into
 from msg_adapters.bag import BagWriter
 from rail_dyn import load_scenario
-from rail_dyn.impact_detector import DetectorParams, StreamingDetector, detect_impacts, pulses
-from rail_dyn.sim_service import SimulatorService
-from rail_dyn.wayside_replay import replay, score
+from rail_dyn.wayside.impact_detector import (DetectorParams, StreamingDetector, detect_impacts,
+                                              pulses)
+from rail_dyn.service.sim_service import SimulatorService
+from rail_dyn.service.detect_replay import replay, score
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -76,7 +77,7 @@ def test_streaming_report_equals_batch_report(bags):
 @pytest.mark.slow
 def test_detect_cli_json(bags):
     import json
-    p = subprocess.run([sys.executable, "-m", "rail_dyn.cli", "detect", str(bags["flat"]),
+    p = subprocess.run([sys.executable, "-m", "rail_dyn", "detect", str(bags["flat"]),
                         "--json"], capture_output=True, text=True, cwd=ROOT, timeout=120)
     assert p.returncode == 0, p.stderr
     rows = json.loads(p.stdout)["passages"]
@@ -114,7 +115,7 @@ def test_levels_follow_thresholds():
 
 def test_bad_detector_parameter_is_refused():
     from rail_dyn import ScenarioError
-    from rail_dyn.schema import build
+    from rail_dyn.model.schema import build
     with pytest.raises(ScenarioError, match=r"detector\.warn_n: got -1"):
         build(DetectorParams, {"warn_n": -1}, "detector")
     with pytest.raises(ScenarioError, match=r"detector\.error_n: got 1000\.0; allowed: > warn_n"):
@@ -127,7 +128,7 @@ def test_a_feed_joined_late_reports_whole_wheels_only():
     including the 1-3 ms between two cribs when the zone reads quiet (a joined-late detector
     once reported a partial wheel from there) -> no wheel at all."""
     from msg_adapters.replay import crib_loads, imu_accel_down
-    from rail_dyn.wayside_feed import CribFeed
+    from rail_dyn.wayside.feed import CribFeed
     bag = ROOT / "bags" / "wayside_wheel_flat"
     t, loads, names = crib_loads(bag)
     ta, acc = imu_accel_down(bag, names)

@@ -1,6 +1,6 @@
-"""Detector plugins (rail_dyn/detector_plugins.py): the built-in by name, the example plugin
-(examples/peak_load_detector.py) through `rail-dyn detect`, the feed that both live transports
-use, and the errors a bad plugin or parameter gets before any work."""
+"""Detector plugins (rail_dyn/wayside/detector_plugins.py): the built-in by name, the example
+plugin (examples/peak_load_detector.py) through `rail-dyn detect`, the feed that both live
+transports use, and the errors a bad plugin or parameter gets before any work."""
 
 import json
 import subprocess
@@ -12,9 +12,9 @@ import pytest
 from conftest import play_into
 from msg_adapters.replay import crib_loads, imu_accel_down
 from rail_dyn import ScenarioError
-from rail_dyn.detector_plugins import detector_spec
-from rail_dyn.wayside_feed import CribFeed
-from rail_dyn.wayside_replay import replay
+from rail_dyn.wayside.detector_plugins import detector_spec
+from rail_dyn.wayside.feed import CribFeed
+from rail_dyn.service.detect_replay import replay
 
 ROOT = Path(__file__).resolve().parents[1]
 BAG = ROOT / "bags" / "wayside_wheel_flat"
@@ -33,7 +33,7 @@ def test_the_built_in_by_name_is_the_default_detector():
 
 
 def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "rail_dyn.cli", "detect", *args],
+    return subprocess.run([sys.executable, "-m", "rail_dyn", "detect", *args],
                           capture_output=True, text=True, cwd=ROOT, timeout=300)
 
 
@@ -82,7 +82,7 @@ def test_the_live_feed_runs_a_plugin_as_replay_does():
     ("nosuch.module:X", {}, r"module 'nosuch\.module' does not import"),
     ("examples/none.py:X", {}, r"no file 'examples/none\.py'"),
     ("examples/peak_load_detector.py:Nope", {}, r"has no class 'Nope'"),
-    ("rail_dyn.impact_detector:DetectorParams", {}, r"lacks feed\(\), flush\(\)"),
+    ("rail_dyn.wayside.impact_detector:DetectorParams", {}, r"lacks feed\(\), flush\(\)"),
     ("peak", {}, r"detector: got 'peak'; allowed: crib, 'package\.module:Class'"),
 ])
 def test_a_bad_detector_is_refused_before_any_work(name, values, match, monkeypatch):
@@ -102,8 +102,8 @@ def test_the_cli_refuses_a_bad_plugin_parameter_in_one_line():
 def test_every_scored_wheel_gets_its_true_level_and_the_report_a_confusion_table():
     """The level a wheel's true peak deserves (force thresholds only: AAR 65 kips WARN, 90
     kips ERROR) beside the detector's, and the table true x detected over the run."""
-    from rail_dyn.impact_detector import KIPS
-    from rail_dyn.wayside_replay import true_level
+    from rail_dyn.wayside.impact_detector import KIPS
+    from rail_dyn.service.detect_replay import true_level
     assert [true_level(f * KIPS) for f in (64.9, 65.0, 89.9, 90.0)] == \
         ["OK", "WARN", "WARN", "ERROR"]
     got = json.loads(_cli(str(BAG), "--json").stdout)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from rail_dyn.elements import sleeper_beam, supports, timoshenko_rail as tr
+from rail_dyn.model.elements import sleeper_beam, supports, timoshenko_rail as tr
 
 E, G, A, I, T, RHO = 207e9, 207e9 / 2.6, 85.9e-4, 3.95e-5, 0.34, 7850.0
 

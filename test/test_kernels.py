@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from rail_dyn import Simulation, ScenarioError, load_scenario
-from rail_dyn.kernels import have_numba
+from rail_dyn.stepping.kernels import have_numba
 
 from conftest import reference_run
 
@@ -41,8 +41,8 @@ def test_rail_defect_and_fixed_track_same_answers():
 
 
 def test_compiled_is_refused_without_numba(monkeypatch):
-    import rail_dyn.kernels as k
-    monkeypatch.setattr(k, "have_numba", lambda: False)
+    import rail_dyn.model.params as p
+    monkeypatch.setattr(p, "have_numba", lambda: False)
     with pytest.raises(ScenarioError, match="integrator.kernel: got 'compiled'; numba is not "
                                             "installed"):
         load_scenario("paper_steady_state", {"integrator.kernel": "compiled"})

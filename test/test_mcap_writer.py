@@ -73,7 +73,7 @@ def test_bad_compression_is_refused():
 
 
 def test_end_to_end_bench_runs_every_installed_path():
-    p = subprocess.run([sys.executable, "-m", "rail_dyn.cli", "bench", "--end-to-end",
+    p = subprocess.run([sys.executable, "-m", "rail_dyn", "bench", "--end-to-end",
                         "--steps", "400", "--rounds", "1", "--all-cores"],
                        capture_output=True, text=True, cwd=ROOT, timeout=600)
     assert p.returncode == 0, p.stderr

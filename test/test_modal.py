@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from rail_dyn import Simulation, ScenarioError, load_scenario
-from rail_dyn.kernels import have_numba
-from rail_dyn.modal_track import mirror_subspaces, modal_basis
-from rail_dyn.system import CoupledSystem
+from rail_dyn.stepping.kernels import have_numba
+from rail_dyn.stepping.modal_track import mirror_subspaces, modal_basis
+from rail_dyn.model.system import CoupledSystem
 
 from conftest import reference_run
 
@@ -68,7 +68,7 @@ def test_fixed_track_rail_defect_and_the_general_path(monkeypatch):
     ov = {"distance_m": 1.2, "track.mode": "fixed"}
     a, b, _ = pair("crushed_head_right", **ov)
     assert np.abs(a.contact_force - b.contact_force).max() < 1e-5 * a.contact_force.max()
-    import rail_dyn.modal_stepper as ms
+    import rail_dyn.stepping.modal_stepper as ms
     monkeypatch.setattr(ms.TrackLayoutMirror, "enabled", False)
     a2, c, sim = pair("crushed_head_right", **ov)
     assert not sim._md.paired and sim._md.basis.n_sym is None
@@ -82,7 +82,7 @@ def test_block_kernel_is_the_per_step_kernel(monkeypatch, case):
     per-step modal recursion reorganised: same forces to round-off, through cuts and wheels
     crossing elements, on the paired (mirror) and the general path (with the residual
     flexibility of a truncated basis)."""
-    import rail_dyn.modal_stepper as ms
+    import rail_dyn.stepping.modal_stepper as ms
     ov = {"speed_kmh": 160.0, "distance_m": 0.9, "output.sleepers": False,
           "integrator.kernel": "modal"}
     name = "paper_wheel_flat"

@@ -8,12 +8,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from rail_dyn.kernels import have_numba
-from rail_dyn.modal_stepper import PER_STEP_BELOW
-from rail_dyn.recording import GROUPS
-from rail_dyn.scenario import load_scenario
-from rail_dyn.sim_service import SimulatorService
-from rail_dyn.simulation import Simulation
+from rail_dyn.stepping.kernels import have_numba
+from rail_dyn.stepping.modal_stepper import PER_STEP_BELOW
+from rail_dyn.stepping.recording import GROUPS
+from rail_dyn.model.scenario import load_scenario
+from rail_dyn.service.sim_service import SimulatorService
+from rail_dyn.stepping.simulation import Simulation
 
 pytestmark = pytest.mark.skipif(not have_numba(), reason="the kernels need numba")
 

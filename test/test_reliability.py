@@ -10,8 +10,8 @@ import pytest
 from msg_adapters.bag import read_bag
 from msg_adapters.typestore import deserialize
 from rail_dyn import Simulation, load_scenario
-from rail_dyn.errors import SimulationDiverged
-from rail_dyn.simulation import DIVERGED_FORCE_RATIO
+from rail_dyn.model.errors import SimulationDiverged
+from rail_dyn.stepping.simulation import DIVERGED_FORCE_RATIO
 
 ROOT = Path(__file__).resolve().parents[1]
 #: a 0.4 m flat hit early: the sub-spring contact cannot follow it and the forces grow without
@@ -21,8 +21,8 @@ BLOW_UP = {"defects.0.length_m": 0.4, "defects.0.first_contact_m": 0.05, "distan
 
 
 def test_simulation_stops_with_the_step_time_and_likely_cause(monkeypatch):
-    import rail_dyn.scenario
-    monkeypatch.setattr(rail_dyn.scenario, "MAX_FLAT_LENGTH_M", 1.0)  # past validation
+    import rail_dyn.model.scenario
+    monkeypatch.setattr(rail_dyn.model.scenario, "MAX_FLAT_LENGTH_M", 1.0)  # past validation
     sim = Simulation(load_scenario("paper_wheel_flat", BLOW_UP))
     with pytest.raises(SimulationDiverged) as info:
         sim.run()
@@ -35,8 +35,8 @@ def test_rail_dyn_run_exits_3_with_one_line_and_a_complete_bag_of_good_samples(t
     out = tmp_path / "bag"
     sets = [a for k, v in BLOW_UP.items() for a in ("--set", f"{k}={v}")]
     # validation now refuses this flat: lift its bound, as a case it misses would
-    code = ("import sys, rail_dyn.scenario as s; s.MAX_FLAT_LENGTH_M = 1.0; "
-            "from rail_dyn.cli import main; sys.exit(main(sys.argv[1:]))")
+    code = ("import sys, rail_dyn.model.scenario as s; s.MAX_FLAT_LENGTH_M = 1.0; "
+            "from rail_dyn.service.cli import main; sys.exit(main(sys.argv[1:]))")
     p = subprocess.run([sys.executable, "-c", code, "run", "paper_wheel_flat", *sets,
                         "--out", str(out)], capture_output=True, text=True, cwd=ROOT,
                        timeout=600)
@@ -57,7 +57,7 @@ def test_rail_dyn_run_exits_3_with_one_line_and_a_complete_bag_of_good_samples(t
 
 
 def _cli(*args, timeout=600):
-    return subprocess.run([sys.executable, "-m", "rail_dyn.cli", *args], capture_output=True,
+    return subprocess.run([sys.executable, "-m", "rail_dyn", *args], capture_output=True,
                           text=True, cwd=ROOT, timeout=timeout)
 
 
@@ -106,7 +106,7 @@ f: [*e, *e, *e, *e, *e, *e, *e, *e, *e]
     (b"\x89PNG\r\n\x1a\n\x00\x00", "UTF-8"),
 ])
 def test_scenario_files_within_limits_or_one_clear_error(tmp_path, content, match):
-    from rail_dyn.errors import ScenarioError
+    from rail_dyn.model.errors import ScenarioError
     path = tmp_path / "s.yaml"
     if isinstance(content, bytes):
         path.write_bytes(content)
@@ -118,7 +118,7 @@ def test_scenario_files_within_limits_or_one_clear_error(tmp_path, content, matc
 
 
 def test_a_directory_or_a_bad_set_value_is_one_line(tmp_path):
-    from rail_dyn.errors import ScenarioError
+    from rail_dyn.model.errors import ScenarioError
     with pytest.raises(ScenarioError, match="directory"):
         load_scenario(str(tmp_path))
     p = _cli("run", "wayside_wheel_flat", "--set", "speed_kmh=[1", "--out",
@@ -128,7 +128,7 @@ def test_a_directory_or_a_bad_set_value_is_one_line(tmp_path):
 
 @pytest.mark.parametrize("name", ["a b", "x/../y", "", "3crib", "crib__3", "c-1"])
 def test_sensor_names_are_ros_name_tokens(name):
-    from rail_dyn.errors import ScenarioError
+    from rail_dyn.model.errors import ScenarioError
     with pytest.raises(ScenarioError, match=r"sensors\[0\]\.name"):
         load_scenario("paper_wheel_flat", {"sensors": [
             {"name": name, "kind": "rail", "rail": "left", "chainage_m": 1.0}]})
@@ -159,8 +159,8 @@ def test_a_copied_bag_is_found_by_its_metadata(tmp_path):
 
 
 def test_silent_accepts_are_refused_or_said():
-    from rail_dyn.errors import ScenarioError, ScenarioWarning
-    from rail_dyn.sim_service import SimulatorService
+    from rail_dyn.model.errors import ScenarioError, ScenarioWarning
+    from rail_dyn.service.sim_service import SimulatorService
     sc = load_scenario("wayside_wheel_flat")
     with pytest.raises(ScenarioError, match=r"output_rate_hz: got 1e\+06; allowed: <= 1/dt_s"):
         SimulatorService(sc, output_rate_hz=1e6)
@@ -190,7 +190,7 @@ def test_double_ctrl_c_leaves_metadata_true(tmp_path):
 
     import yaml
     out = tmp_path / "bag"
-    p = subprocess.Popen([sys.executable, "-m", "rail_dyn.cli", "run", "wayside_wheel_flat",
+    p = subprocess.Popen([sys.executable, "-m", "rail_dyn", "run", "wayside_wheel_flat",
                           "--set", "integrator.kernel=compiled", "--out", str(out)],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
     from msg_adapters.bag import mcap_path
@@ -208,7 +208,7 @@ def test_double_ctrl_c_leaves_metadata_true(tmp_path):
 
 
 def test_a_crib_is_named_by_its_place():
-    from rail_dyn.errors import ScenarioError
+    from rail_dyn.model.errors import ScenarioError
     with pytest.raises(ScenarioError, match=r"sensors\[0\]\.name: got 'c'.*'crib_1_left'"):
         load_scenario("wayside_wheel_flat", {"sensors": [
             {"name": "c", "kind": "crib", "rail": "left", "sleeper_index": 1}]})
@@ -336,7 +336,7 @@ def test_identical_runs_give_byte_identical_bags(tmp_path):
     for i, env in enumerate(({}, {}, {"NUMBA_CACHE_DIR": str(tmp_path / "fresh_cache")})):
         out = tmp_path / f"run{i}" / "bag"
         out.parent.mkdir()
-        p = subprocess.run([sys.executable, "-m", "rail_dyn.cli", "run", "wayside_wheel_flat",
+        p = subprocess.run([sys.executable, "-m", "rail_dyn", "run", "wayside_wheel_flat",
                             "--set", "distance_m=1.0", "--out", str(out)], capture_output=True,
                            text=True, cwd=ROOT, timeout=900, env=dict(os.environ, **env))
         assert p.returncode == 0, p.stderr
@@ -352,7 +352,7 @@ def test_a_foreign_bag_or_one_without_sensors_is_one_line_for_detect(tmp_path):
     from msg_adapters.qos import reliable
     from msg_adapters.topics import Topic
     from msg_adapters.typestore import serialize
-    from rail_dyn.errors import RailDynError
+    from rail_dyn.model.errors import RailDynError
     assert issubclass(BagError, RailDynError)  # one project base error (issue 13)
     foreign = tmp_path / "foreign"
     topic = Topic("/other/status", "diagnostic_msgs/msg/DiagnosticArray", reliable(10))
@@ -374,10 +374,11 @@ def test_a_foreign_bag_or_one_without_sensors_is_one_line_for_detect(tmp_path):
 def test_a_step_beyond_the_contact_bound_is_refused_before_any_work():
     """dt_s = 1e-4 (the schema's old maximum) gave 1,130 kN on round wheels: refused now,
     naming the bound; the bound itself gives the default step's peaks (measured 0.2 %)."""
-    from rail_dyn.errors import ScenarioError
-    from rail_dyn.scenario import default_dt
+    from rail_dyn.model.errors import ScenarioError
+    from rail_dyn.model.scenario import default_dt
     sc = load_scenario("wayside_wheel_flat")
-    limit = sc.contact_step_limit_s()
+    from rail_dyn.model.contact import step_limit_s
+    limit = step_limit_s(sc.vehicle, sc.contact, sc.track)
     assert 4e-5 < limit < 8e-5 and sc.dt == default_dt(100.0)
     with pytest.raises(ScenarioError, match=r"dt_s: got 0.0001; allowed: <= 6.01e-05"):
         load_scenario("wayside_wheel_flat", {"dt_s": 1e-4})
@@ -395,7 +396,7 @@ def test_a_step_beyond_the_contact_bound_is_refused_before_any_work():
 
 
 def test_a_flat_beyond_the_model_is_refused():
-    from rail_dyn.errors import ScenarioError
+    from rail_dyn.model.errors import ScenarioError
     with pytest.raises(ScenarioError, match=r"defects\[0\].length_m: got 0.4; allowed: <= 0.2"):
         load_scenario("paper_wheel_flat", {"defects.0.length_m": 0.4})
     load_scenario("paper_wheel_flat", {"defects.0.length_m": 0.2})
@@ -435,7 +436,7 @@ def test_recover_sigkilled_at_several_moments_reruns(tmp_path):
     clean = recover(_damaged_copy(tmp_path / "ref", 3)[0]).kept
     for i, delay in enumerate((0.8, 1.1, 1.4, 1.7, 2.0)):  # the run takes about 2 s
         bag, damaged, _ = _damaged_copy(tmp_path / f"k{i}", 3)
-        p = subprocess.Popen([sys.executable, "-m", "rail_dyn.cli", "recover", str(bag)],
+        p = subprocess.Popen([sys.executable, "-m", "rail_dyn", "recover", str(bag)],
                              cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         time.sleep(delay)
         p.send_signal(signal.SIGKILL)
@@ -454,7 +455,7 @@ def test_a_closed_pipe_ends_the_output_quietly():
     r, w = os.pipe()
     os.close(r)
     try:
-        p = subprocess.run([sys.executable, "-m", "rail_dyn.cli", "detect",
+        p = subprocess.run([sys.executable, "-m", "rail_dyn", "detect",
                             str(ROOT / "bags" / "wayside_wheel_flat")], stdout=w,
                            stderr=subprocess.PIPE, text=True, cwd=ROOT, timeout=120)
     finally:

@@ -7,9 +7,9 @@ import pytest
 import yaml
 
 import rail_dyn
-from rail_dyn.impact_detector import DetectorParams
+from rail_dyn.wayside.impact_detector import DetectorParams
 from rail_dyn.ros.param_table import NODE_PARAMS, overrides_from, scenario_params
-from rail_dyn.schema import build
+from rail_dyn.model.schema import build
 
 ROOT = Path(__file__).resolve().parents[1]
 HAVE_RCLPY = importlib.util.find_spec("rclpy") is not None

@@ -24,7 +24,7 @@ pytestmark = pytest.mark.skipif(
 
 from msg_adapters.bag import read_bag  # noqa: E402
 from msg_adapters.typestore import type_hash  # noqa: E402
-from rail_dyn.wayside_replay import replay  # noqa: E402
+from rail_dyn.service.detect_replay import replay  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 DOMAIN = str(10 + os.getpid() % 90)
@@ -135,7 +135,7 @@ def test_wayside_in_another_namespace_every_sample_and_live_equals_offline(tmp_p
     # paced (the run lasts ~5 s, ~10k messages/s): this Python helper keeps up, so it must
     # lose nothing once matched; unpaced, the simulator publishes faster than a Python
     # callback a message takes them
-    w = _popen(PY + ["rail_dyn.cli", "wayside", "wayside_wheel_flat", "--namespace", "other",
+    w = _popen(PY + ["rail_dyn", "wayside", "wayside_wheel_flat", "--namespace", "other",
                      "--out", str(bag), "--pace", "0.05"])
     wl = Lines(w)
     _finish(w, 300)
@@ -235,7 +235,7 @@ def test_cyclone_live_detector_streams_against_the_rclpy_simulator(tmp_path):
     """Fast DDS -> Cyclone: `rail-dyn detect --live` (plain DDS) against the rclpy simulator
     node: the same report as offline, the flat's passage printed while the run still goes
     on, no tracebacks when the publisher leaves."""
-    det = _popen(PY + ["rail_dyn.cli", "detect", "--live", "--json", "--idle-timeout", "5"])
+    det = _popen(PY + ["rail_dyn", "detect", "--live", "--json", "--idle-timeout", "5"])
     dl = Lines(det)
     time.sleep(2.0)
     bag = tmp_path / "bag"
@@ -253,7 +253,7 @@ def test_cyclone_live_detector_streams_against_the_rclpy_simulator(tmp_path):
     assert "Traceback" not in text and "InvalidSample" not in text
     live = json.loads(text[text.index("{"):])["passages"]
     offline = json.loads(subprocess.run(
-        PY + ["rail_dyn.cli", "detect", str(bag), "--json"], capture_output=True, text=True,
+        PY + ["rail_dyn", "detect", str(bag), "--json"], capture_output=True, text=True,
         cwd=ROOT, check=True, env=_env()).stdout)["passages"]
     keys = ("wheel", "side", "level", "peak_kn", "nominal_kn", "impact_ratio", "speed_kmh")
     assert [{k: r[k] for k in keys} for r in live] == [{k: r[k] for k in keys} for r in offline]
@@ -279,7 +279,7 @@ def _cyclone_to_rclpy(tmp_path):
     dl.wait_for("listening on")
     lp, ll = listener("/rail_dyn", out, idle="10")
     bag = tmp_path / "bag"
-    sim = _popen(PY + ["rail_dyn.cli", "run", "wayside_wheel_flat", "--transport", "dds",
+    sim = _popen(PY + ["rail_dyn", "run", "wayside_wheel_flat", "--transport", "dds",
                        "--out", str(bag)])
     sl = Lines(sim)
     _finish(sim, 300)
@@ -446,7 +446,7 @@ def test_the_rclpy_simulator_runs_a_train_as_rail_dyn_run_does(tmp_path):
     det_node.send_signal(signal.SIGINT)
     _finish(det_node, timeout=60)
     live = sorted(line.split("]: ", 1)[1] for _, line in det_lines.lines if "]: axle_" in line)
-    run = subprocess.run(PY + ["rail_dyn.cli", "run", str(sc), "--out", str(cli_bag)],
+    run = subprocess.run(PY + ["rail_dyn", "run", str(sc), "--out", str(cli_bag)],
                          capture_output=True, text=True, env=_env(), cwd=ROOT, timeout=300)
     assert run.returncode == 0, run.stderr
 
@@ -459,7 +459,7 @@ def test_the_rclpy_simulator_runs_a_train_as_rail_dyn_run_does(tmp_path):
     a, b = payloads(node_bag), payloads(cli_bag)
     assert sorted(a) == sorted(b) and "/rail_dyn/wayside/truth/wheels" in a
     assert all(a[t] == b[t] for t in a)
-    det = subprocess.run(PY + ["rail_dyn.cli", "detect", str(node_bag), "--json"],
+    det = subprocess.run(PY + ["rail_dyn", "detect", str(node_bag), "--json"],
                          capture_output=True, text=True, env=_env(), cwd=ROOT, timeout=300)
     assert det.returncode == 0, det.stderr
     rows = json.loads(det.stdout)["passages"]

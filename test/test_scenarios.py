@@ -6,7 +6,7 @@ import pytest
 
 import rail_dyn
 from rail_dyn import ScenarioError, load_scenario
-from rail_dyn.yaml_input import load_yaml_value
+from rail_dyn.model.yaml_input import load_yaml_value
 
 
 def test_builtins_load_and_have_top_level_keys():
@@ -117,7 +117,7 @@ def test_every_defect_type_builds():
         {"type": "rail_roughness", "rail": "right", "start_m": 0.0, "end_m": 2.0, "seed": 1},
     ]
     p = {"defects": defects, "distance_m": 2.0}
-    sc = rail_dyn.scenario.scenario_from_mapping(p)
+    sc = rail_dyn.model.scenario.scenario_from_mapping(p)
     assert len(sc.defects) == len(defects) and circ > 2.8
 
 

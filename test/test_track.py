@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from rail_dyn import load_scenario
-from rail_dyn.integrators import to_upper_banded
-from rail_dyn.track import UNIT_DOFS, TrackLayout, assemble
+from rail_dyn.stepping.integrators import to_upper_banded
+from rail_dyn.model.track import UNIT_DOFS, TrackLayout, assemble
 
 PAPER_HALF_BANDWIDTH = 23
 
@@ -70,7 +70,7 @@ def test_a_rigid_sleeper_does_not_bend_and_stiffens_the_track():
     seven nodes on a line, slopes equal to that line's), where the default concrete sleeper
     bends; the rail deflects less, by the sleeper's bending share (a few per cent)."""
     from rail_dyn import static_equilibrium
-    from rail_dyn.track.layout import sleeper_node_y
+    from rail_dyn.model.track.layout import sleeper_node_y
 
     def bend(ov):
         sc = load_scenario("paper_wheel_flat", ov)
@@ -132,7 +132,7 @@ def test_eight_elements_a_bay_number_shift_and_weigh_like_four():
     """track.elements_per_bay 8: 80 DOFs a unit, a permutation, the same rail and sleeper
     mass as 4 (the rail's discretisation, not its mass, changes), shift invariant (cutting
     and merging), and the unit order of 4 is the paper-bandwidth UNIT_ORDER."""
-    from rail_dyn.track.layout import UNIT_ORDER, unit_order
+    from rail_dyn.model.track.layout import UNIT_ORDER, unit_order
     assert unit_order(4) == UNIT_ORDER
     lay = TrackLayout(20, 8)
     assert (lay.unit_dofs, lay.n_dof, lay.n_nodes) == (80, 20 * 80 + 8, 161)

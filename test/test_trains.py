@@ -7,11 +7,12 @@ import numpy as np
 import pytest
 
 from rail_dyn import ScenarioError, Simulation, load_scenario
-from rail_dyn.consist import train_from_mapping
-from rail_dyn.kernels import have_numba
-from rail_dyn.passage import plan_passage, truck_groups
-from rail_dyn.statics import solve_static
-from rail_dyn.system import CoupledSystem, TruckPlacement
+from rail_dyn.model.consist import train_from_mapping
+from rail_dyn.stepping.kernels import have_numba
+from rail_dyn.model.passage_plan import truck_groups
+from rail_dyn.stepping.passage import plan_passage
+from rail_dyn.model.statics import solve_static
+from rail_dyn.model.system import CoupledSystem, TruckPlacement
 
 needs_numba = pytest.mark.skipif(not have_numba(), reason="numba is not installed")
 
@@ -161,7 +162,7 @@ def train_bag(tmp_path_factory):
         "extends": "wayside_wheel_flat", "train": str(d / "two.yaml"), "defects": [],
         "vehicle_start_m": -3.0, "distance_m": 45.0}))
     out = d / "bag"
-    run = subprocess.run([sys.executable, "-m", "rail_dyn.cli", "run", str(d / "sc.yaml"),
+    run = subprocess.run([sys.executable, "-m", "rail_dyn", "run", str(d / "sc.yaml"),
                           "--out", str(out)], capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stderr
     return out, run.stdout
@@ -210,7 +211,7 @@ def test_detect_names_every_wheel_of_the_train_and_scores_it(train_bag):
     import subprocess
     import sys
     out, _ = train_bag
-    run = subprocess.run([sys.executable, "-m", "rail_dyn.cli", "detect", str(out), "--json"],
+    run = subprocess.run([sys.executable, "-m", "rail_dyn", "detect", str(out), "--json"],
                          capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr
     rep = json.loads(run.stdout)

@@ -1,6 +1,6 @@
 """Wayside impact detector node: subscribes to the simulator's crib circuits, their
 accelerometers (every ``wayside/*/imu/data_raw`` topic it discovers, from before the first
-sample) and ``/diagnostics``, pairs them by stamp (:class:`~rail_dyn.wayside_feed.CribFeed`)
+sample) and ``/diagnostics``, pairs them by stamp (:class:`~rail_dyn.wayside.feed.CribFeed`)
 and publishes one DiagnosticStatus per wheel passage on ``wayside/impacts`` as the zone goes
 quiet after it, then a run summary when the simulator reports the end of its run. Its report
 equals ``rail-dyn detect`` on a bag of the same run. Run it with ``use_sim_time:=true``.
@@ -20,12 +20,12 @@ from msg_adapters import messages as mk
 from msg_adapters.qos import Qos, reliable
 from msg_adapters.topics import AEI, CRIBS, IMPACTS, SUBSCRIBER_DEPTH, impacts_topic, resolve
 
-from ..aei import AxleNames
-from ..detector_plugins import detector_spec
-from ..errors import RailDynError
-from ..impact_detector import DetectorParams, WheelPassage
-from ..sim_service import StopOnSignal
-from ..wayside_feed import CribFeed
+from ..wayside.aei import AxleNames
+from ..wayside.detector_plugins import detector_spec
+from ..model.errors import RailDynError
+from ..wayside.impact_detector import DetectorParams, WheelPassage
+from ..service.sim_service import StopOnSignal
+from ..wayside.feed import CribFeed
 from .param_table import DETECTOR_NODE_PARAMS, dataclass_params
 from .params import declare_all, init_or_exit
 from .qos_map import msg_class, to_rclpy

@@ -14,8 +14,8 @@ from typing import Any, Optional
 
 import yaml
 
-from ..scenario import Scenario
-from ..schema import to_mapping
+from ..model.scenario import Scenario
+from ..model.schema import to_mapping
 
 __all__ = ["ParamSpec", "scenario_params", "dataclass_params", "overrides_from", "allowed",
            "NODE_PARAMS", "DETECTOR_NODE_PARAMS"]
@@ -89,7 +89,7 @@ DETECTOR_NODE_PARAMS = (
               "(absolute, e.g. /rail_dyn); empty: this node's own namespace"),
     ParamSpec("detector", "crib", "string", "the detector: 'crib' (built-in, its parameters "
               "below), 'package.module:Class' or 'path/to/file.py:Class' "
-              "(rail_dyn/detector_plugins.py)"),
+              "(rail_dyn/wayside/detector_plugins.py)"),
     ParamSpec("detector_params", "", "string", "a plugin's parameters as a YAML mapping, "
               "e.g. '{threshold_n: 250000.0}' (the built-in takes its own parameters)"),
 )

@@ -1,13 +1,13 @@
 """Declaring a node's parameters from ParamSpecs (needs rclpy): typed defaults, descriptions,
 ranges, read-only; a bad value from the command line or a params file becomes a
-:class:`~rail_dyn.errors.ScenarioError` naming the parameter, the value and what is allowed,
+:class:`~rail_dyn.model.errors.ScenarioError` naming the parameter, the value and what is allowed,
 so the node exits 2 with one line instead of an rclpy traceback."""
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 
-from ..errors import ScenarioError
+from ..model.errors import ScenarioError
 from .param_table import ParamSpec, allowed
 
 __all__ = ["descriptor", "declare_all"]

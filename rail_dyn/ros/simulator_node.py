@@ -15,10 +15,10 @@ from rcl_interfaces.msg import SetParametersResult
 
 from msg_adapters.bag import BagWriter
 
-from ..errors import RailDynError
-from ..scenario import load_scenario
-from ..sim_service import StopOnSignal, service_topics
-from ..train_service import service_for
+from ..model.errors import RailDynError
+from ..model.scenario import load_scenario
+from ..service.sim_service import StopOnSignal, service_topics
+from ..service.train_service import service_for
 from .param_table import NODE_PARAMS, overrides_from, scenario_params
 from .params import declare_all, init_or_exit
 from .qos_map import msg_class, to_rclpy

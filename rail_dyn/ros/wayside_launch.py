@@ -22,9 +22,9 @@ from rclpy.signals import SignalHandlerOptions
 
 from msg_adapters.topics import IMPACTS, impacts_topic, resolve
 
-from ..errors import RailDynError
-from ..scenario import load_scenario
-from ..sim_service import StopOnSignal
+from ..model.errors import RailDynError
+from ..model.scenario import load_scenario
+from ..service.sim_service import StopOnSignal
 from .detector_node import SUMMARY_NAME
 from .param_table import NODE_PARAMS, scenario_params
 from .qos_map import msg_class, to_rclpy
@@ -65,8 +65,8 @@ def run_wayside(scenario: str, overrides: dict, *, namespace: str = "/rail_dyn",
                 out: str | None = None, pace: float = 0.0, rate_hz: float = 10_000.0,
                 plots: str | None = None, say=print) -> int:
     """Returns the exit status: 0 when the live report equals the offline one."""
-    from ..impact_detector import DetectorParams
-    from ..wayside_replay import replay, score
+    from ..wayside.impact_detector import DetectorParams
+    from ..service.detect_replay import replay, score
     namespace = "/" + namespace.strip("/")
     if out is not None and Path(out).exists():
         raise RailDynError(f"--out {out}: exists; choose a new bag directory")
@@ -150,7 +150,7 @@ def run_wayside(scenario: str, overrides: dict, *, namespace: str = "/rail_dyn",
     if plots:
         from msg_adapters.replay import contact_forces
 
-        from ..plots import plot_wayside
+        from ..service.plots import plot_wayside
         Path(plots).mkdir(parents=True, exist_ok=True)
         tt, truth = contact_forces(bag)
         p = plot_wayside(det_core.t, det_core.loads, det_core.names,

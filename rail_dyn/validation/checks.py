@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import Simulation, load_scenario, receptance, static_equilibrium
-from ..params import WHEEL_NAMES
+from ..model.params import WHEEL_NAMES
 from . import analytic as an
 
 __all__ = ["Check", "run", "ALL_CHECKS", "steady_speeds", "dominant_harmonics"]
@@ -369,8 +369,8 @@ def check_flat_rail_acceleration() -> Check:
 def check_hertz_patch() -> Check:
     """contact.patch 'hertz': the sub-spring patch on a rigid rail has Hertz's length (2a,
     hertz.py) from half to four times the static load."""
-    from ..hertz import hertz_contact
-    from ..system import CoupledSystem
+    from ..model.hertz import hertz_contact
+    from ..model.system import CoupledSystem
     sc = load_scenario("paper_steady_state", {"contact.patch": "hertz"})
     con = CoupledSystem(sc).contact
     ds = con.s[1] - con.s[0]

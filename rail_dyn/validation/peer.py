@@ -18,8 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..scenario import load_scenario
-from ..simulation import Simulation
+from ..model.scenario import load_scenario
+from ..stepping.simulation import Simulation
 
 __all__ = ["SCENARIO", "REFERENCE", "VARIANTS", "reference", "rail_dyn_dip", "comparison",
            "collect", "figure"]

@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 
 from .. import load_scenario, receptance, static_equilibrium
-from ..hertz import hertz_contact
-from ..plots import _finish, _plt, plot_contact_forces, plot_wheel_response
-from ..system import CoupledSystem
+from ..model.hertz import hertz_contact
+from ..service.plots import _finish, _plt, plot_contact_forces, plot_wheel_response
+from ..model.system import CoupledSystem
 from . import checks as ck
 from . import peer
 
@@ -284,7 +284,7 @@ def window_time_rows(windows=(20, 40, 60)) -> list[tuple]:
     CPU time of the run (numba basis cached)."""
     import time as _time
 
-    from ..simulation import Simulation
+    from ..stepping.simulation import Simulation
 
     def one(ov):
         sc = load_scenario("paper_wheel_flat", {"output.sleepers": False, **ov})
@@ -373,7 +373,7 @@ def elements_flat_rows(ns=(4, 8)) -> list[tuple]:
     """(elements a bay, flat peak N, CPU s) of the paper's flat case, kernel 'auto'."""
     import time as _time
 
-    from ..simulation import Simulation
+    from ..stepping.simulation import Simulation
     rows = []
     for n in ns:
         sc = load_scenario("paper_wheel_flat", {"track.elements_per_bay": n,
@@ -624,8 +624,8 @@ def write(outdir: Path) -> Path:
         "The paper's sub-springs (section 2.3) sit on the wheel's own profile, so the patch is "
         "sqrt(2 R delta) each side of the centre. Hertz's ellipse for the same wheel on the "
         "rail crown (0.254 m) has the semi-axis a with a^2 = R delta / 0.91 along the rail "
-        "(`rail_dyn/hertz.py`, Johnson's equations): the paper's patch is 1.35x too long, and "
-        "its load per length 26 % too low at the centre, at every load (a^2/delta is a "
+        "(`rail_dyn/model/hertz.py`, Johnson's equations): the paper's patch is 1.35x too "
+        "long, and its load per length 26 % too low at the centre, at every load (a^2/delta is a "
         "constant of the geometry). Hertz's load along the rail, the pressure integrated "
         "across, is a parabola, exactly what a bed of springs on a parabolic profile gives; "
         "so scaling the bed's round profile by 2 R delta / a^2 (1.81 for the paper's wheel "

@@ -1,0 +1,194 @@
+"""The plan of a train's passage past the wayside site (issue 12), before any stepping: the
+train cut into groups of trucks that share a window, each group's first step and step count,
+and every check of the train against the scenario (``stepping/passage.py`` steps the plan;
+``Scenario.check`` runs the checks at load time).
+
+Trucks interact through the rails only where their axles are close: the facing trucks of two
+coupled cars (axles about 2 m apart) share a window, while the two trucks of one car (facing
+axles about 10 m apart, where the rail's static deflection under one wheel has decayed below
+1e-3 of its peak) do not. So the train is cut into groups of trucks whose facing axles are
+closer than ``group_gap_m``; each group starts from static equilibrium ``lead_m`` before the
+site and stops ``tail_m`` after its last axle has left it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .consist import Train, TruckSpec
+from .defects import WHEEL_DEFECTS
+from .errors import ScenarioError
+from .params import WHEEL_NAMES
+from .contact import half_window
+from .system import TruckPlacement
+
+__all__ = ["Group", "PassagePlan", "plan_train", "site_extent", "measuring_zone",
+           "truck_groups", "wheel_key", "GROUP_GAP_M", "LEAD_M", "TAIL_M"]
+
+#: facing axles closer than this share a window (coupled cars: ~2 m; one car's trucks ~10 m)
+GROUP_GAP_M = 6.0
+#: a group starts with its leading axle this far before the site and ends with its trailing
+#: axle this far beyond it. The cribs read nothing of a wheel outside them; a rail-seat load
+#: cell reads the static basin's uplift, -3.4 % of its peak 2.7 m from a wheel and -0.9 % at
+#: 3.9 m (measured on the paper's track), so its summed reading steps by 1-2 % of its peak
+#: where a group starts or ends (docs/trains.md)
+LEAD_M = 3.0
+TAIL_M = 3.0
+
+
+def wheel_key(car: int, axle: int, side: str) -> str:
+    """A wheel's name as wayside systems report it: ``car/axle/side``, e.g. ``37/3/right``."""
+    return f"{car}/{axle}/{side}"
+
+
+@dataclass(frozen=True)
+class Group:
+    """Trucks that share one window: ``lead_m`` is the chainage of the group's leading axle
+    relative to the train's leading axle (<= 0); ``wheels`` the (car, axle, side) of each
+    model wheel (4 a truck, WHEEL_NAMES order)."""
+    index: int
+    trucks: tuple
+    lead_m: float
+    placements: tuple
+    wheels: tuple
+
+    @property
+    def span_m(self) -> float:
+        last = self.trucks[-1]
+        return -self.placements[-1].offset_m + last.vehicle.truck_wheelbase_m
+
+
+def _lead_axle(t: TruckSpec) -> float:
+    return t.centre_m + t.vehicle.truck_wheelbase_m / 2
+
+
+def truck_groups(train: Train, gap_m: float = GROUP_GAP_M) -> list[Group]:
+    """The train's trucks in groups whose facing axles are closer than ``gap_m``."""
+    trucks = train.trucks()
+    first = _lead_axle(trucks[0])
+    runs: list[list[TruckSpec]] = [[trucks[0]]]
+    for prev, t in zip(trucks, trucks[1:]):
+        gap = (prev.centre_m - prev.vehicle.truck_wheelbase_m / 2) - _lead_axle(t)
+        if gap < gap_m:
+            runs[-1].append(t)
+        else:
+            runs.append([t])
+    groups = []
+    for i, run in enumerate(runs):
+        lead = _lead_axle(run[0])
+        placements, wheels = [], []
+        for t in run:
+            placements.append(TruckPlacement(t.vehicle, _lead_axle(t) - lead, t.defects))
+            for w in WHEEL_NAMES:
+                ws, side = int(w[1]), w.split("_")[1]
+                wheels.append((t.car, t.axle(ws), side))
+        groups.append(Group(i, tuple(run), lead - first, tuple(placements), tuple(wheels)))
+    return groups
+
+
+def site_extent(scenario) -> tuple[float, float]:
+    """Chainages (m) of the site's first and last sensor: what every wheel must pass."""
+    a = scenario.track.sleeper.spacing_m
+    xs = []
+    for s in scenario.sensors:
+        if s.kind == "rail":
+            xs.append(s.chainage_m)
+        elif s.kind == "sleeper":
+            xs.append(s.sleeper_index * a)
+        else:
+            xs += [s.sleeper_index * a, (s.sleeper_index + 1) * a]
+    if not xs:
+        raise ScenarioError("sensors: got none; allowed for a train: at least one wayside "
+                            "sensor (the passage is simulated around the site they define)")
+    return min(xs), max(xs)
+
+
+def measuring_zone(scenario) -> tuple[float, float]:
+    """Where a wheel's true peak counts: the cribs' extent (the detector's zone), else the
+    site's."""
+    a = scenario.track.sleeper.spacing_m
+    cribs = [s.sleeper_index for s in scenario.sensors if s.kind == "crib"]
+    if cribs:
+        return min(cribs) * a, (max(cribs) + 1) * a
+    return site_extent(scenario)
+
+
+@dataclass
+class PassagePlan:
+    """A planned passage (``stepping.passage.Passage`` steps it): the groups, each with its
+    first global step and its step count (both multiples of the output interval ``every``);
+    ``steps``: the whole run's."""
+    scenario: "Scenario"  # noqa: F821 (model.scenario imports this module)
+    train: Train
+    groups: list
+    every: int
+    starts: list
+    counts: list
+    steps: int
+    zone: tuple
+    site: tuple
+    lead_m: float
+    tail_m: float
+    half_window_m: float
+
+    @property
+    def dt(self) -> float:
+        return self.scenario.dt
+
+    def travel(self, step) -> float:
+        return self.scenario.speed * step * self.dt
+
+
+def plan_train(scenario, train: Train, every: int, *, gap_m: float = GROUP_GAP_M,
+               lead_m: float = LEAD_M, tail_m: float = TAIL_M) -> PassagePlan:
+    """Check the train against the scenario and plan its passage (no simulation yet)."""
+    sc = scenario
+    for i, d in enumerate(sc.defects):
+        if isinstance(d, WHEEL_DEFECTS):
+            raise ScenarioError(f"defects[{i}]: got a {d.type} on {d.wheel} with a train; "
+                                f"allowed: rail defects (a train's wheel defects are the "
+                                f"train's: car/axle/side in its defects)")
+    if sc.track.mode != "endless":
+        raise ScenarioError(f"track.mode: got {sc.track.mode!r}; allowed with a train: "
+                            f"'endless' (windows follow groups of trucks)")
+    if not (every >= 1):
+        raise ScenarioError(f"every: got {every}; allowed: >= 1")
+    R = {t.vehicle.wheel_radius_m for t in train.trucks()}
+    if R != {sc.vehicle.wheel_radius_m}:
+        raise ScenarioError(f"vehicle.wheel_radius_m: got {sc.vehicle.wheel_radius_m}; the "
+                            f"train's wheels have {sorted(R)}")
+    site = site_extent(sc)
+    zone = measuring_zone(sc)
+    groups = truck_groups(train, gap_m)
+    V, dt = sc.speed, sc.dt
+    step_m = V * dt
+    starts, counts = [], []
+    for g in groups:
+        x_lead = sc.vehicle_start_m + g.lead_m       # at travel 0
+        t0 = max(0.0, site[0] - lead_m - x_lead)
+        k0 = int(math.floor(t0 / step_m / every)) * every
+        t1 = site[1] + tail_m - (x_lead - g.span_m)
+        k1 = int(math.ceil(t1 / step_m / every)) * every
+        starts.append(k0)
+        counts.append(max(every, k1 - k0))
+    steps = max(k + n for k, n in zip(starts, counts))
+    need = max(site[1] + tail_m - (sc.vehicle_start_m + g.lead_m - g.span_m) for g in groups)
+    if sc.distance_m + 1e-9 < need:
+        raise ScenarioError(
+            f"distance_m: got {sc.distance_m:g}; allowed: >= {need:.2f} m for train "
+            f"{train.name!r} ({train.n_cars} cars, {train.length_m():.1f} m) from "
+            f"vehicle_start_m = {sc.vehicle_start_m:g} m to pass the site "
+            f"({site[0]:g}..{site[1]:g} m) with {tail_m:g} m beyond")
+    if site[0] - lead_m < sc.vehicle_start_m:
+        raise ScenarioError(
+            f"vehicle_start_m: got {sc.vehicle_start_m:g}; allowed: <= "
+            f"{site[0] - lead_m:g} m (the train's leading axle {lead_m:g} m before the site at "
+            f"{site[0]:g} m: each group starts from static equilibrium before it)")
+    half = half_window(sc.contact, [d for t in train.trucks() for d in t.defects])
+    if half >= sc.track.sleeper.spacing_m:
+        raise ScenarioError(f"defects: the train's longest wheel defect needs a contact "
+                            f"half window of {half:g} m; allowed: < the sleeper spacing "
+                            f"({sc.track.sleeper.spacing_m:g} m)")
+    return PassagePlan(sc, train, groups, every, starts, counts, steps, zone, site, lead_m,
+                       tail_m, half)

@@ -1,0 +1,73 @@
+"""Train benchmark (``rail-dyn bench --train 10,30,100``): unit trains of N loaded 286k
+cars (unit_train_100's cars and defect population) past the wayside site at 100 km/h,
+``rail-dyn run``'s path to a bag, at the default output rate; CPU time per car (the claim of
+issue 12: constant from 10 to 100 cars). A measurement, never a test assertion. Outer layer:
+drives the train service and a bag writer."""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+
+from ..model.consist import TRAIN_DIR
+from ..model.yaml_input import load_yaml_file
+
+__all__ = ["run_train_bench", "markdown_train"]
+
+
+def _scenario(cars: int, out: Path):
+    """The unit_train_100 scenario with its train cut to ``cars`` cars."""
+    import yaml
+
+    from ..model.scenario import load_scenario
+    data = load_yaml_file(TRAIN_DIR / "unit_train_100.yaml")
+    data["cars"] = [dict(data["cars"][0], repeat=cars)]
+    (out / f"train_{cars}.yaml").write_text(yaml.safe_dump(data))
+    base = load_scenario("unit_train_100", {"train": str(out / f"train_{cars}.yaml"),
+                                            "distance_m": 1e5})
+    from dataclasses import replace
+
+    from ..stepping.passage import plan_passage
+    need = plan_passage(base, base.load_train(), 1)
+    return replace(base, distance_m=need.travel(need.steps) + 1.0)
+
+
+def run_train_bench(cars_list=(10, 30, 100), say=print) -> list[dict]:
+    from msg_adapters.bag import BagWriter
+
+    from .train_service import TrainService
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="rail_dyn_bench_train_") as tmp:
+        tmp = Path(tmp)
+        for cars in cars_list:
+            sc = _scenario(cars, tmp)
+            c0, w0 = time.process_time(), time.perf_counter()
+            svc = TrainService(sc, wall_clock_diagnostics=False)
+            bag = BagWriter(tmp / f"bag_{cars}")
+            summ = svc.run([bag])
+            cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+            size = sum(p.stat().st_size for p in (tmp / f"bag_{cars}").iterdir())
+            row = {"cars": cars, "wheels": 8 * cars, "groups": len(svc.passage.groups),
+                   "steps": sum(svc.passage.counts), "messages": summ.messages,
+                   "cpu_s": cpu, "wall_s": wall, "cpu_per_car_s": cpu / cars,
+                   "bag_mb": size / 2**20}
+            rows.append(row)
+            say(f"  {cars:4d} cars {row['groups']:4d} groups {row['steps']:>11,} steps "
+                f"{summ.messages:>11,} messages  CPU {cpu:7.1f} s  wall {wall:7.1f} s  "
+                f"{cpu / cars:5.2f} s/car  bag {row['bag_mb']:6.0f} MB")
+            for p in (tmp / f"bag_{cars}").iterdir():
+                p.unlink()
+    return rows
+
+
+def markdown_train(rows: list[dict], pinned: str) -> str:
+    lines = [f"Train benchmark: unit trains of loaded 286k cars past the wayside site at 100 "
+             f"km/h to a bag, 10 kHz outputs, {pinned}; CPU time.", "",
+             "| cars | wheels | groups | steps | messages | CPU s | s/car | bag MB |",
+             "|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in rows:
+        lines.append(f"| {r['cars']} | {r['wheels']} | {r['groups']} | {r['steps']:,} | "
+                     f"{r['messages']:,} | {r['cpu_s']:.1f} | {r['cpu_per_car_s']:.2f} | "
+                     f"{r['bag_mb']:.0f} |")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,193 @@
+"""Running a campaign's cases on Dask (issue 14) into a Parquet dataset, resumable.
+
+``run_campaign(spec, out_dir)`` starts a ``dask.distributed.LocalCluster`` (one worker
+process per core, one thread each, BLAS single-threaded), or connects to ``scheduler``
+(``tcp://host:8786``: the same code on a cluster). Each case is one task. Results are
+written by this process as the tasks finish, one file a case, atomically (written to a
+temporary name in the same directory, then renamed):
+
+    DIR/cases/<case_id>.parquet     one row per wheel passage (swept values, truth,
+                                    detected peak/nominal/ratio/level, errors, run metadata)
+    DIR/failed/<case_id>.json       a case that raised: its overrides and the error
+    DIR/campaign.json               the spec's cases (what a resume compares against)
+
+A campaign killed halfway is resumed by the same command: the cases with a file are skipped,
+so none is done twice and nothing written is lost or half-written. A worker killed
+mid-campaign: Dask reruns its tasks on the other workers (its results were not written:
+the driver writes). ``pyarrow.dataset.dataset(DIR / "cases")`` reads the dataset.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Callable, Optional
+
+from .campaign import CampaignSpec, run_case
+from ..stepping.modal_stepper import _one_blas_thread
+from ..model.errors import RailDynError
+
+__all__ = ["run_campaign", "CampaignSummary", "read_results"]
+
+#: a worker's BLAS and numba: one thread (one worker a core)
+_ONE_THREAD = {v: "1" for v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS",
+                                "NUMBA_NUM_THREADS")}
+
+
+class CampaignSummary(dict):
+    """done, skipped (already there), failed (id -> error), wall_s, cases_per_min."""
+
+
+def _need():
+    try:
+        import dask.distributed  # noqa: F401
+        import pyarrow  # noqa: F401
+    except ImportError as exc:
+        raise RailDynError(f"campaigns need Dask and pyarrow ({exc}): pip install -e "
+                           f"'.[campaign]'") from None
+
+
+def _write_atomic(path: Path, write: Callable[[Path], None]) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    write(tmp)
+    os.replace(tmp, path)  # atomic on POSIX: the file is whole or absent
+
+
+def _rows_table(spec: CampaignSpec, case, result: dict):
+    import pyarrow as pa
+    meta = result["meta"]
+    rows = []
+    for r in result["rows"] or [{}]:  # a case with no passage still leaves its row
+        row = {"case_id": case.id, "case_index": case.index}
+        for k in spec.axes:
+            row[f"axis.{k}"] = case.overrides.get(k)
+        row.update({k: r.get(k) for k in ("wheel", "side", "level", "peak_kn",
+                                          "nominal_kn", "impact_ratio", "speed_kmh",
+                                          "time_s", "true_peak_kn", "error_pct",
+                                          "true_level")})
+        skip = ("case_id", "case_index")
+        row.update({f"run.{k}": v for k, v in meta.items() if k not in skip})
+        row["run.detector"] = spec.detector
+        rows.append(row)
+    return pa.Table.from_pylist(rows)
+
+
+def _write_case(out: Path, spec: CampaignSpec, case, result: dict) -> None:
+    import pyarrow.parquet as pq
+    table = _rows_table(spec, case, result)
+    _write_atomic(out / "cases" / f"{case.id}.parquet", lambda p: pq.write_table(table, p))
+
+
+def read_results(out_dir: str | Path):
+    """The campaign's rows as a pyarrow Table (every finished case)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    files = sorted((Path(out_dir) / "cases").glob("*.parquet"))
+    if not files:
+        return pa.table({})
+    return pa.concat_tables([pq.read_table(f) for f in files], promote_options="default")
+
+
+def _worker_case(spec: CampaignSpec, case, bag_root: Optional[str]):
+    """The task: run one case; an exception comes back as a value (recorded, not retried)."""
+    try:
+        bag = None if bag_root is None else str(Path(bag_root) / case.id)
+        return {"ok": True, **run_case(spec, case, bag)}
+    except Exception as exc:  # noqa: BLE001 - recorded in failed/, the campaign goes on
+        return {"ok": False, "error": f"{type(exc).__name__}: {exc}"}
+
+
+def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, scheduler: Optional[str] = None,
+                 workers: Optional[int] = None, say: Callable[[str], None] = print,
+                 progress: bool = True, serial: bool = False) -> CampaignSummary:
+    """Run the cases of ``spec`` not yet in ``out_dir``; ``serial``: in this process, one
+    after the other (the baseline the benchmark compares with; no Dask)."""
+    out = Path(out_dir)
+    (out / "cases").mkdir(parents=True, exist_ok=True)
+    (out / "failed").mkdir(exist_ok=True)
+    listing = {"name": spec.name, "base": spec.base,
+               "cases": {c.id: c.overrides for c in spec.cases}}
+    old = out / "campaign.json"
+    if old.exists():
+        prev = json.loads(old.read_text())
+        if prev.get("base") != spec.base or set(prev.get("cases", {})) - set(listing["cases"]):
+            raise RailDynError(f"{out}: holds another campaign ({prev.get('name')!r}, "
+                               f"{len(prev.get('cases', {}))} cases); use another --out")
+    _write_atomic(old, lambda p: p.write_text(json.dumps(listing, indent=1)))
+    done_ids = {p.stem for p in (out / "cases").glob("*.parquet")}
+    todo = [c for c in spec.cases if c.id not in done_ids]
+    for c in todo:  # a case that failed before is tried again
+        (out / "failed" / f"{c.id}.json").unlink(missing_ok=True)
+    summary = CampaignSummary(done=0, skipped=len(spec.cases) - len(todo), failed={},
+                              total=len(spec.cases))
+    bag_root = str(out / "bags") if spec.bags else None
+    t0 = time.perf_counter()
+    say(f"campaign {spec.name}: {len(spec.cases)} cases, {summary['skipped']} already done, "
+        f"{len(todo)} to run")
+    bar = _Bar(len(todo), enabled=progress)
+
+    def finished(case, res):
+        if res["ok"]:
+            _write_case(out, spec, case, res)
+            summary["done"] += 1
+        else:
+            summary["failed"][case.id] = res["error"]
+            _write_atomic(out / "failed" / f"{case.id}.json", lambda p: p.write_text(
+                json.dumps({"case": case.overrides, "error": res["error"]}, indent=1)))
+        bar.tick()
+
+    if serial or not todo:
+        # BLAS single-threaded, as on the workers: the modal kernel's block tables come from
+        # BLAS products whose round-off depends on the thread count (1e-10 of a peak after a
+        # run: measured, also before issue 12), and a campaign's rows must not
+        with _one_blas_thread():
+            for c in todo:
+                finished(c, _worker_case(spec, c, bag_root))
+    else:
+        _need()
+        from dask.distributed import Client, LocalCluster, as_completed
+        cluster = None
+        if scheduler:
+            client = Client(scheduler)
+        else:
+            n = workers or os.cpu_count() or 1
+            os.environ.update(_ONE_THREAD)  # inherited by the worker processes
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                   dashboard_address=":0", silence_logs=40)
+            client = Client(cluster)
+        say(f"  dask: {len(client.scheduler_info()['workers'])} workers, dashboard "
+            f"{client.dashboard_link}")
+        try:
+            futs = {client.submit(_worker_case, spec, c, bag_root, pure=False,
+                                  key=f"case-{c.id}"): c for c in todo}
+            for fut in as_completed(futs):
+                finished(futs[fut], fut.result())
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    wall = time.perf_counter() - t0
+    summary["wall_s"] = wall
+    summary["cases_per_min"] = 60 * summary["done"] / wall if wall > 0 else 0.0
+    return summary
+
+
+class _Bar:
+    """cases done / total and the ETA, on one line of stderr."""
+
+    def __init__(self, total: int, enabled: bool = True):
+        self.total, self.n, self.t0 = total, 0, time.perf_counter()
+        self.enabled = enabled and total > 0
+
+    def tick(self) -> None:
+        self.n += 1
+        if not self.enabled:
+            return
+        el = time.perf_counter() - self.t0
+        eta = el / self.n * (self.total - self.n)
+        end = "\n" if self.n == self.total else ""
+        print(f"\r  {self.n}/{self.total} cases, {el:.0f} s, ETA {eta:.0f} s", end=end,
+              file=sys.stderr, flush=True)

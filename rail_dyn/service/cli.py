@@ -1,0 +1,544 @@
+"""Command line: ``rail-dyn simulate | run | detect | wayside | recover | bench | campaign |
+plot-campaign | scenarios | params``.
+A thin layer over the API and the service cores."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from .. import Simulation, builtin_scenarios, load_scenario
+from ..model.errors import RailDynError, SimulationDiverged
+from ..model.yaml_input import load_yaml_value
+from ..model.params import WHEEL_NAMES
+
+__all__ = ["main"]
+
+
+def check_namespace(ns: str) -> None:
+    """--namespace as ROS 2 allows it, before any work."""
+    from msg_adapters.topics import namespace_problem
+    why = namespace_problem(ns)
+    if why:
+        raise RailDynError(f"--namespace: got {ns!r}; {why}")
+
+
+def parse_sets(items: list[str]) -> dict:
+    """``key=value`` pairs; values are read as YAML scalars (160.0, true, per_sleeper)."""
+    out = {}
+    for item in items or []:
+        if "=" not in item:
+            raise RailDynError(f"--set {item!r}: expected key=value, e.g. speed_kmh=160.0")
+        key, value = item.split("=", 1)
+        out[key.strip()] = load_yaml_value(value, f"--set {key.strip()}")
+    return out
+
+
+class Progress:
+    """A one-line progress bar on stderr (only on a terminal unless forced)."""
+
+    def __init__(self, label: str, enabled: bool):
+        self.label, self.enabled, self.t0 = label, enabled, time.monotonic()
+
+    def __call__(self, fraction: float) -> None:
+        if not self.enabled:
+            return
+        n = int(fraction * 30)
+        el = time.monotonic() - self.t0
+        eta = el / fraction - el if fraction > 0 else 0.0
+        sys.stderr.write(f"\r{self.label} [{'#' * n}{'.' * (30 - n)}] {fraction * 100:5.1f}% "
+                         f"{el:6.1f} s elapsed, ~{eta:5.1f} s left")
+        if fraction >= 1.0:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
+def cmd_simulate(args) -> int:
+    sc = load_scenario(args.scenario, parse_sets(args.set))
+    if args.npz and not Path(args.npz).resolve().parent.is_dir():
+        raise RailDynError(f"--npz: got {args.npz!r}; its directory does not exist (checked "
+                           f"before the run)")
+    sim = Simulation(sc)
+    print(f"{sc.name}: {sc.description}".rstrip(": "))
+    print(f"  V = {sc.speed_kmh:g} km/h, dt = {sim.dt:.4g} s, travel {sc.distance_m:g} m, "
+          f"{sim.system.layout.n_dof} track DOFs ({sim.system.n_units} sleepers, "
+          f"{sc.track.mode}), half bandwidth {sim._track_int.bandwidth}")
+    t0 = time.monotonic()
+    progress = Progress("  stepping", sys.stderr.isatty() or args.progress)
+    # the outputs on disk as they come (memory stays flat however long the travel), in a
+    # scratch directory beside the npz (or the system's temporary one) removed at the end
+    scratch = tempfile.TemporaryDirectory(
+        prefix=".rail_dyn_outputs_", dir=Path(args.npz).resolve().parent if args.npz else None)
+    with scratch as store:
+        r = sim.run(progress=progress, store=store)
+        _simulate_report(args, sim, r, time.monotonic() - t0)
+    return 0
+
+
+def _simulate_report(args, sim, r, wall: float) -> None:
+    p0 = sim.system.static_load
+    print(f"  {sim.step_index} steps in {wall:.1f} s ({sim.step_index / wall:,.0f} steps/s, "
+          f"real-time factor {sim.t / wall:.3g}); static wheel load {p0 / 1e3:.1f} kN")
+    print("  wheel      peak kN   min kN   peak/static")
+    for i, name in enumerate(WHEEL_NAMES):
+        low = r.meta["min_contact_force_n"][i]
+        print(f"  {name:9s} {r.peak_contact_force[i] / 1e3:8.1f} {low / 1e3:8.1f}"
+              f" {r.peak_contact_force[i] / p0:10.2f}")
+    if args.plots:
+        from .plots import plot_all
+        for p in plot_all(r, Path(args.plots)):
+            print(f"  wrote {p}")
+    if args.npz:
+        r.save_npz(args.npz)
+        print(f"  wrote {args.npz}")
+
+
+def cmd_run(args) -> int:
+    """The service core without ROS: the same messages the node publishes, into a bag."""
+    from msg_adapters.bag import BagWriter
+
+    from .sim_service import StopOnSignal
+    from .train_service import service_for
+    sc = load_scenario(args.scenario, parse_sets(args.set))
+    if args.out is None and args.transport != "dds":
+        raise RailDynError("--out BAG_DIR is required (or --transport dds to publish live)")
+    bag = BagWriter(args.out) if args.out else None  # refuses an existing one before set-up
+    svc = service_for(sc, namespace=args.namespace, output_rate_hz=args.rate,
+                      wall_clock_diagnostics=args.wall_clock_diagnostics)
+    sinks = []
+    if bag is not None:
+        sinks.append(bag)
+    if args.transport == "dds":
+        from msg_adapters.dds import DdsSink, discovery_range, domain_id
+        sinks.append(DdsSink(namespace="/" + args.namespace.strip("/"),
+                             on_event=lambda m: print(f"  dds: {m}", flush=True)))
+        print(f"  dds: ROS_DOMAIN_ID {domain_id()}, discovery range {discovery_range()}",
+              flush=True)
+
+    stop = StopOnSignal()  # Ctrl-C / SIGTERM: stop at the next sample, close the bag
+    what = ""
+    if sc.train is not None:
+        p = svc.passage
+        what = (f", train {svc.train.name}: {svc.train.n_cars} cars, {4 * svc.train.n_cars} "
+                f"axles in {len(p.groups)} groups of trucks")
+    print(f"{sc.name}: V = {sc.speed_kmh:g} km/h, dt = {sc.dt:.4g} s, outputs every "
+          f"{svc.every} steps ({1 / (svc.every * sc.dt):,.0f} Hz), {len(svc.topics)} topics"
+          f"{what} -> {args.out or ''} "
+          f"{'(live over DDS)' if args.transport == 'dds' else ''}", flush=True)
+    progress = Progress("  running", sys.stderr.isatty() or args.progress)
+    try:
+        summ = svc.run(sinks, pace=args.pace, progress=progress, should_stop=stop)
+    except KeyboardInterrupt:  # a second signal: stopped at once
+        what = (f"bag closed in {args.out} (if it ends short of its last messages, "
+                f"`rail-dyn recover` rewrites it complete)" if bag else "stopped")
+        print(f"\ninterrupted again: {what}", file=sys.stderr)
+        return 130
+    if summ.stopped_early:
+        what = (f"bag closed and complete ({bag.message_count} messages) in {args.out}"
+                if bag else "stopped")
+        print(f"\ninterrupted at t = {summ.sim_time_s:.6f} s: {what}", file=sys.stderr)
+        return 130
+    print(f"  {summ.steps} steps, {summ.sim_time_s:.4f} s simulated in {summ.wall_s:.1f} s "
+          f"({summ.steps_per_second:,.0f} steps/s, real-time factor "
+          f"{summ.sim_time_s / summ.wall_s:.3g}); {summ.messages} messages")
+    if sc.train is not None:
+        worst = sorted(svc.truths, key=lambda w: -w.peak_n)[:3]
+        print(f"  {len(svc.truths)} wheels passed; largest true peaks: " + ", ".join(
+            f"{w.key} {w.peak_n / 1e3:.1f} kN ({w.ratio:.2f}x)" for w in worst))
+    else:
+        for name, pk in zip(WHEEL_NAMES, summ.peak_contact_force_n):
+            print(f"  {name:9s} peak contact force {pk / 1e3:7.1f} kN")
+    if args.out:
+        print(f"  wrote {args.out}")
+    return 0
+
+
+def cmd_detect(args) -> int:
+    import json
+    import math
+
+    from ..wayside.detector_plugins import detector_spec
+    from ..wayside.impact_detector import DetectorParams
+    from msg_adapters.replay import is_train_bag
+
+    from .detect_replay import LEVELS, confusion, replay, score, train_summary
+    train = False
+    spec = detector_spec(args.detector, parse_sets(args.param))  # before any work
+    # the built-in's parameters also set the feed's presence level and quiet gap
+    params = spec.params if isinstance(spec.params, DetectorParams) else DetectorParams()
+    interrupted = False
+    if args.live:
+        from .detect_live import LiveDetector
+        live = LiveDetector(args.namespace, params, detector=spec,
+                            say=lambda m: print(f"  {m}", file=sys.stderr, flush=True))
+        print(f"listening on DDS for {args.namespace}/wayside/cribs ...", file=sys.stderr,
+              flush=True)
+        try:
+            passages = live.run(idle_timeout=args.idle_timeout)
+        except KeyboardInterrupt:  # Ctrl-C: the report of what arrived, then exit 130
+            interrupted = True
+            passages = live.report()
+        finally:
+            live.close()
+        rows = score_free(passages)
+        source = "live DDS"
+        ncribs = len(live.detector.names) if live.detector else 0
+    else:
+        if args.bag is None:
+            raise RailDynError("give a BAG_DIR, or --live to listen on DDS")
+        passages, det = replay(args.bag, params, detector=spec)
+        try:
+            rows = score(args.bag, passages, det, levels=params)
+        except (ValueError, KeyError):
+            rows = score_free(passages)
+        source, ncribs = args.bag, len(det.names)
+        train = is_train_bag(args.bag)
+    status = 130 if interrupted else 0
+    if args.json:  # strict JSON: a value a detector left undefined (NaN) is null
+        clean = [{k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+                  for k, v in r.items()} for r in rows]
+        report = {"source": str(source), "detector": spec.name, "passages": clean}
+        if any("true_level" in r for r in rows):
+            report["confusion"] = confusion(rows)
+        if train:
+            report["train"] = train_summary(rows)
+        print(json.dumps(report, indent=2, allow_nan=False))
+        return status
+    print(f"{source}: {len(rows)} wheel passages over {ncribs} crib circuits")
+    name_w = 12 if train else 7
+    print(f"  {'wheel':{name_w}s} {'side':5s} {'level':6s} {'peak kN':>8s} {'nominal':>8s} "
+          f"{'ratio':>6s} {'km/h':>6s} {'true peak':>10s} {'error':>7s} {'true':>5s}")
+    for r in rows:
+        if r["level"] == "MISSED":
+            print(f"  {r['key']:{name_w}s} {r['side']:5s} MISSED {'':42s}"
+                  f"{r['true_peak_kn']:10.1f} {'':8s}{r['true_level']:>5s}")
+            continue
+        tail = (f" {r['true_peak_kn']:10.1f} {r['error_pct']:+6.1f}% {r['true_level']:>5s}"
+                if "true_peak_kn" in r else "")
+        print(f"  {r.get('key', r['wheel']):{name_w}s} {r['side']:5s} {r['level']:6s} "
+              f"{r['peak_kn']:8.1f} {r['nominal_kn']:8.1f} {r['impact_ratio']:6.2f} "
+              f"{r['speed_kmh']:6.1f}{tail}")
+    if any("true_level" in r for r in rows):  # rows: the level the true peak deserves
+        table = confusion(rows)
+        cols = list(next(iter(table.values())))
+        print(f"  levels, true (rows) x detected: {'':4s}" + "".join(f"{d:>7s}" for d in cols))
+        for t in LEVELS:
+            print(f"  {'':32s}{t:>6s}" + "".join(f"{table[t][d]:7d}" for d in cols))
+    if train:
+        summ = train_summary(rows)
+        lv = ", ".join(f"{k} {v}" for k, v in summ["levels"].items() if v)
+        e = summ["error"]
+        print(f"  train: {summ['wheels']} wheels; detected levels: {lv}; error detected/true "
+              f"{e.get('mean_pct', math.nan):+.1f} % mean, {e.get('std_pct', math.nan):.1f} % "
+              f"std over {e['n']} wheels")
+        print("  worst: " + ", ".join(f"{w['key']} {w['peak_kn']:.1f} kN ({w['level']})"
+                                      for w in summ["worst"][:5]))
+    if args.plots and not args.live and train:
+        from .plots import plot_train
+        out = Path(args.plots)
+        out.mkdir(parents=True, exist_ok=True)
+        p = plot_train(rows, out / "train_wheels.png", params.warn_n, params.error_n,
+                       f"{Path(args.bag).name}: true and detected peak per wheel")
+        print(f"  wrote {p}")
+    elif args.plots and not args.live:
+        from msg_adapters.replay import contact_forces
+
+        from .plots import plot_wayside
+        out = Path(args.plots)
+        out.mkdir(parents=True, exist_ok=True)
+        tt, truth = contact_forces(args.bag)
+        p = plot_wayside(det.t, det.loads, det.names, passages, tt,
+                         truth, out / "wayside_detector.png", params.warn_n)
+        print(f"  wrote {p}")
+    return status
+
+
+def score_free(passages) -> list[dict]:
+    return [{"wheel": w.wheel, "side": w.side, "level": w.level, "peak_kn": w.peak_n / 1e3,
+             "nominal_kn": w.nominal_n / 1e3, "impact_ratio": w.impact_ratio,
+             "speed_kmh": w.speed_kmh, "time_s": w.time_s} for w in passages]
+
+
+def cmd_wayside(args) -> int:
+    """The rclpy nodes (real ROS 2 Jazzy) as the launch file starts them."""
+    try:
+        from ..ros.wayside_launch import run_wayside
+    except ImportError as exc:
+        raise RailDynError(f"rail-dyn wayside needs ROS 2 Jazzy's rclpy ({exc}): `pip install "
+                           f"-e '.[ros]'`, or source a Jazzy install; without ROS, `rail-dyn "
+                           f"run` + `rail-dyn detect` do the same offline") from None
+    if not args.rate > 0:
+        raise RailDynError(f"--rate: got {args.rate}; allowed: > 0 Hz")
+    if args.pace < 0:
+        raise RailDynError(f"--pace: got {args.pace}; allowed: >= 0 (0: as fast as possible)")
+    print(f"rail-dyn wayside: {args.scenario} through the rclpy simulator and impact detector "
+          f"nodes (ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID', '0')})", flush=True)
+    return run_wayside(args.scenario, parse_sets(args.set), namespace=args.namespace,
+                       out=args.out, pace=args.pace, rate_hz=args.rate, plots=args.plots,
+                       say=lambda m: print(m, flush=True))
+
+
+def cmd_recover(args) -> int:
+    from msg_adapters.bag import recover
+    rep = recover(args.bag)
+    print(f"{args.bag}: rewritten with summary and metadata, {rep.kept} messages kept; the "
+          f"original file is kept as {rep.backup.name}")
+    for offset, start, end, why in rep.dropped:
+        span = (f"messages of {start / 1e9:.6f}-{end / 1e9:.6f} s" if start is not None
+                and end is not None and end >= start else "its messages")
+        print(f"  dropped: {why} at byte {offset} ({span})", file=sys.stderr)
+    if rep.torn_tail:
+        print("  dropped: the file's last, unfinished chunk (the writer was stopped inside it)",
+              file=sys.stderr)
+    return 1 if rep.lost_anything else 0
+
+
+def _one_core() -> str:
+    """Run this process on one CPU with single-threaded BLAS (the benchmark's claim is per
+    core): re-executes itself once with the thread limits set before NumPy loads, pinned to
+    the CPU it runs on (inherited by every thread it starts)."""
+    import os
+    if os.environ.get("RAIL_DYN_BENCH_CPU"):
+        return os.environ["RAIL_DYN_BENCH_CPU"]
+    if not hasattr(os, "sched_setaffinity"):
+        return "not pinned (no sched_setaffinity here)"
+    cpu = min(os.sched_getaffinity(0))
+    os.sched_setaffinity(0, {cpu})
+    env = dict(os.environ, RAIL_DYN_BENCH_CPU=f"CPU {cpu}, BLAS 1 thread")
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS",
+                "NUMBA_NUM_THREADS"):
+        env[var] = "1"
+    sys.stdout.flush()
+    os.execve(sys.executable, [sys.executable, "-m", "rail_dyn", *sys.argv[1:]], env)
+
+
+def cmd_bench(args) -> int:
+    from .bench import markdown, run_bench
+    if args.steps < 1:
+        raise RailDynError(f"--steps: got {args.steps}; allowed: >= 1 (timed steps a case)")
+    pinned = (_one_core() if not (args.all_cores or args.campaign) else "all CPUs")
+    if args.rounds < 1:
+        raise RailDynError(f"--rounds: got {args.rounds}; allowed: >= 1")
+    if args.campaign:
+        from .bench_campaign import run_campaign_bench
+        if args.campaign < 1:
+            raise RailDynError(f"--campaign: got {args.campaign}; allowed: >= 1 cases")
+        print(f"campaign benchmark: {args.campaign} cases, one process against a 2-worker "
+              f"LocalCluster, wall time")
+        run_campaign_bench(args.campaign)
+        return 0
+    if args.train:
+        from .bench_train import markdown_train, run_train_bench
+        try:
+            cars = [int(x) for x in args.train.split(",")]
+        except ValueError:
+            cars = []
+        if not cars or min(cars) < 1 or max(cars) > 1000:
+            raise RailDynError(f"--train: got {args.train!r}; allowed: car counts 1-1000, "
+                               f"comma-separated (e.g. 10,30,100)")
+        print(f"train benchmark, unit trains of {args.train} loaded 286k cars at 100 km/h to a "
+              f"bag, {pinned}, CPU time")
+        rows = run_train_bench(cars)
+        if args.markdown:
+            Path(args.markdown).write_text(markdown_train(rows, pinned))
+            print(f"  wrote {args.markdown}")
+        return 0
+    if args.end_to_end:
+        from .bench_end_to_end import markdown_end_to_end, run_end_to_end
+        print(f"end-to-end benchmark, {args.steps} steps a case, {pinned}, CPU time "
+              "(machine noise: the ratios are the figure)")
+        rows = run_end_to_end(steps=args.steps, rounds=args.rounds)
+        if args.markdown:
+            Path(args.markdown).write_text(markdown_end_to_end(rows, args.steps, pinned))
+            print(f"  wrote {args.markdown}")
+        return 0
+    print(f"stepping benchmark, {args.steps} steps a case, {pinned} "
+          "(machine noise: rerun to compare)")
+    rows = run_bench(steps=args.steps)
+    if args.markdown:
+        Path(args.markdown).write_text(markdown(rows, args.steps, pinned))
+        print(f"  wrote {args.markdown}")
+    return 0
+
+
+def cmd_campaign(args) -> int:
+    from .campaign import load_spec
+    from .campaign_runner import run_campaign
+    if args.workers is not None and args.workers < 1:
+        raise RailDynError(f"--workers: got {args.workers}; allowed: >= 1")
+    spec = load_spec(args.spec)  # every case checked before any work
+    summ = run_campaign(spec, args.out, scheduler=args.scheduler, workers=args.workers,
+                        serial=args.serial, progress=sys.stderr.isatty() or args.progress)
+    print(f"  {summ['done']} cases run, {summ['skipped']} already done, "
+          f"{len(summ['failed'])} failed, in {summ['wall_s']:.1f} s "
+          f"({summ['cases_per_min']:.1f} cases/min) -> {args.out}/cases")
+    for cid, err in summ["failed"].items():
+        print(f"  failed: {cid}: {err}", file=sys.stderr)
+    return 1 if summ["failed"] else 0
+
+
+def cmd_plot_campaign(args) -> int:
+    from .campaign_runner import read_results
+    from .plots import plot_campaign
+    table = read_results(args.dir)
+    if table.num_rows == 0:
+        raise RailDynError(f"{args.dir}: no finished cases (DIR/cases/*.parquet)")
+    out = Path(args.out or Path(args.dir) / "plots")
+    out.mkdir(parents=True, exist_ok=True)
+    for p in plot_campaign(table.to_pylist(), out):
+        print(f"  wrote {p}")
+    return 0
+
+
+def cmd_scenarios(args) -> int:
+    for name in builtin_scenarios():
+        sc = load_scenario(name)
+        print(f"{name:22s} {sc.description}")
+    return 0
+
+
+def cmd_params(args) -> int:
+    from ..model.paramfile import render_parameters
+    sys.stdout.write(render_parameters())
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="rail-dyn", description=__doc__)
+    sub = p.add_subparsers(dest="command", required=True)
+    s = sub.add_parser("simulate", help="run a scenario, print peak contact forces, plot")
+    s.add_argument("scenario", help="built-in name or YAML path")
+    s.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a scenario field by dotted key (repeatable)")
+    s.add_argument("--plots", metavar="DIR", help="write PNG figures into DIR")
+    s.add_argument("--npz", metavar="FILE", help="save every output history (NumPy .npz)")
+    s.add_argument("--progress", action="store_true", help="progress bar even when not a tty")
+    s.set_defaults(func=cmd_simulate)
+    s = sub.add_parser("run", help="run the simulator service without ROS and record its "
+                       "topics into a rosbag2 (MCAP) bag")
+    s.add_argument("scenario", help="built-in name or YAML path")
+    s.add_argument("--set", action="append", metavar="KEY=VALUE", help="scenario override")
+    s.add_argument("--out", metavar="BAG_DIR", help="new bag directory (record)")
+    s.add_argument("--transport", choices=("none", "dds"), default="none",
+                   help="dds: also publish live as ROS 2 topics over Cyclone DDS")
+    s.add_argument("--rate", type=float, default=10_000.0, metavar="HZ",
+                   help="output rate in simulated time (default 10000)")
+    s.add_argument("--namespace", default="rail_dyn", help="topic namespace (default rail_dyn)")
+    s.add_argument("--wall-clock-diagnostics", action="store_true",
+                   help="put steps_per_second and real_time_factor in /diagnostics (off: "
+                        "identical inputs give byte-identical bags)")
+    s.add_argument("--pace", type=float, default=0.0,
+                   help="real-time pacing factor (0: as fast as possible)")
+    s.add_argument("--progress", action="store_true", help="progress bar even when not a tty")
+    s.set_defaults(func=cmd_run)
+    s = sub.add_parser("detect", help="wayside impact detector on a recorded bag or live")
+    s.add_argument("bag", metavar="BAG_DIR", nargs="?")
+    s.add_argument("--live", action="store_true", help="listen on live DDS topics instead")
+    s.add_argument("--namespace", default="rail_dyn", help="simulator namespace (--live)")
+    s.add_argument("--idle-timeout", type=float, default=10.0,
+                   help="--live: with no simulator left, stop after this many seconds without "
+                        "data (default 10); a simulator still matched is waited for, and "
+                        "its end-of-run status ends the listening after 1 s of quiet")
+    s.add_argument("--detector", default="crib", metavar="NAME",
+                   help="the detector: 'crib' (built-in crib circuits, default), "
+                        "'package.module:Class' or 'path/to/file.py:Class' (your own: "
+                        "rail_dyn/wayside/detector_plugins.py says what it is fed and returns)")
+    s.add_argument("--param", "--set", dest="param", action="append", metavar="KEY=VALUE",
+                   help="detector parameter (the built-in's: warn_n, error_n, ratio_warn, "
+                        "presence_n, ...; a plugin's: the fields of its Params)")
+    s.add_argument("--json", action="store_true", help="JSON report")
+    s.add_argument("--plots", metavar="DIR", help="write a PNG of the detector's view")
+    s.set_defaults(func=cmd_detect)
+    s = sub.add_parser("wayside", help="the ROS 2 node service: rclpy simulator + impact "
+                       "detector nodes, a bag, the live impacts and the scored report")
+    s.add_argument("scenario", help="built-in name or YAML path")
+    s.add_argument("--set", action="append", metavar="KEY=VALUE", help="scenario override")
+    s.add_argument("--out", metavar="BAG_DIR", help="new bag directory (default: a temporary "
+                   "one)")
+    s.add_argument("--namespace", default="rail_dyn", help="nodes' namespace (default rail_dyn)")
+    s.add_argument("--rate", type=float, default=10_000.0, metavar="HZ",
+                   help="output rate in simulated time (default 10000)")
+    s.add_argument("--wall-clock-diagnostics", action="store_true",
+                   help="put steps_per_second and real_time_factor in /diagnostics (off: "
+                        "identical inputs give byte-identical bags)")
+    s.add_argument("--pace", type=float, default=0.0,
+                   help="real-time pacing factor (0: as fast as possible)")
+    s.add_argument("--plots", metavar="DIR", help="write a PNG of the detector's view")
+    s.set_defaults(func=cmd_wayside)
+    s = sub.add_parser("recover", help="rewrite a bag whose writer was killed (SIGKILL)")
+    s.add_argument("bag", metavar="BAG_DIR")
+    s.set_defaults(func=cmd_recover)
+    s = sub.add_parser("bench", help="stepping benchmark: steps/s, us/step, real-time factor")
+    s.add_argument("--steps", type=int, default=20_000,
+                   help="timed steps a case (default 20000: one wheel revolution and a bit at "
+                   "the paper's steps, so a flat strikes once, as in a long run)")
+    s.add_argument("--all-cores", action="store_true",
+                   help="do not pin the benchmark to one CPU with single-threaded BLAS")
+    s.add_argument("--markdown", metavar="FILE", help="also write the table as markdown")
+    s.add_argument("--rounds", type=int, default=3,
+                   help="--end-to-end: alternated rounds of each path and its stepping-only "
+                   "baseline, best kept (default 3)")
+    s.add_argument("--campaign", type=int, metavar="N", help="N cases of flat_speed_sweep, "
+                   "one process against a 2-worker LocalCluster (issue 14)")
+    s.add_argument("--train", metavar="CARS",
+                   help="trains of these car counts (e.g. 10,30,100) past the wayside site to "
+                   "a bag: CPU time per car (issue 12)")
+    s.add_argument("--end-to-end", action="store_true",
+                   help="the paths users run (run(), rail-dyn run to a bag, --transport dds, "
+                   "the rclpy node's publishers), each against stepping-only of its scenario")
+    s.set_defaults(func=cmd_bench)
+    s = sub.add_parser("campaign", help="sweep a scenario's parameters on Dask: cases -> a "
+                       "Parquet dataset, one row a wheel passage, resumable")
+    s.add_argument("spec", metavar="SPEC", help="a campaign YAML or a built-in "
+                   "(flat_speed_sweep, detector_calibration)")
+    s.add_argument("--out", required=True, metavar="DIR")
+    s.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler "
+                   "(tcp://host:8786); default: a LocalCluster here")
+    s.add_argument("--workers", type=int, help="LocalCluster worker processes (default: one "
+                   "a core)")
+    s.add_argument("--serial", action="store_true", help="in this process, no Dask")
+    s.add_argument("--progress", action="store_true", help="progress bar also when not a tty")
+    s.set_defaults(func=cmd_campaign)
+    s = sub.add_parser("plot-campaign", help="PNGs of a campaign directory")
+    s.add_argument("dir", metavar="DIR")
+    s.add_argument("--out", metavar="PLOT_DIR", help="default DIR/plots")
+    s.set_defaults(func=cmd_plot_campaign)
+    s = sub.add_parser("scenarios", help="list the built-in scenarios")
+    s.set_defaults(func=cmd_scenarios)
+    s = sub.add_parser("params", help="print the paper's parameter set as commented YAML")
+    s.set_defaults(func=cmd_params)
+    return p
+
+
+def _one_line_warning(message, category, filename, lineno, file=None, line=None):
+    return f"rail-dyn: warning: {message}\n"
+
+
+def main(argv=None) -> int:
+    import warnings
+    warnings.formatwarning = _one_line_warning
+    args = build_parser().parse_args(argv)
+    try:
+        if getattr(args, "namespace", None) is not None:
+            check_namespace(args.namespace)
+        return args.func(args)
+    except SimulationDiverged as exc:  # a run that started and blew up: not bad input
+        print(f"rail-dyn: error: {exc}", file=sys.stderr)
+        return 3
+    except RailDynError as exc:  # bad input, and bags that cannot be written or read
+        print(f"rail-dyn: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("rail-dyn: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:  # `rail-dyn detect BAG | head`: the reader left, not an error
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no flush error
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

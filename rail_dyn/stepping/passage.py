@@ -1,0 +1,235 @@
+"""A whole train past the wayside site, by groups of trucks (issue 12).
+
+Trucks interact through the rails only where their axles are close: the facing trucks of two
+coupled cars (axles about 2 m apart) share a window, while the two trucks of one car (facing
+axles about 10 m apart, where the rail's static deflection under one wheel has decayed below
+1e-3 of its peak) do not. So the train is cut into groups of trucks whose facing axles are
+closer than ``group_gap_m``; each group is its own :class:`~rail_dyn.Simulation` (one endless
+window that follows it, its trucks block-diagonal, ``system.TruckPlacement``), started from
+static equilibrium ``lead_m`` before the site and stopped ``tail_m`` after its last axle has left
+it. The track is linear, so what the wayside sensors read is the sum of the groups' readings
+(a sensor outside a group's window reads nothing of it). Cost grows with the number of
+groups, i.e. linearly with the cars; memory holds about two groups' samples at a time.
+
+What a group leaves out: waves from the other groups (apart by at least ``group_gap_m``) and
+the track's state before its start (at rest: the previous group has passed ``tail_m`` beyond
+the site). ``check_group_windows`` in the validation measures both against one long fixed
+track carrying a whole 3-car train.
+
+This module knows nothing of ROS: it steps the plan of ``model/passage_plan.py`` (the groups,
+every check before any work; :func:`plan_passage`) and yields the site's samples in time
+order (:meth:`Passage.stream`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields, replace
+from typing import Callable, Iterator, Optional
+
+import numpy as np
+
+from ..model.consist import Train
+from ..model.defects import WHEEL_DEFECTS
+from ..model.passage_plan import Group, PassagePlan, plan_train, wheel_key
+from ..model.scenario import Scenario
+from .simulation import Simulation
+
+__all__ = ["Passage", "WheelTruth", "plan_passage"]
+
+
+@dataclass
+class WheelTruth:
+    """A wheel's passage over the measuring zone as the simulator computed it."""
+    car: int
+    axle: int
+    side: str
+    car_type: str
+    load: str
+    nominal_n: float      # static wheel load
+    peak_n: float         # largest contact force, any step, over the measuring zone
+    peak_time_s: float
+    enter_s: float        # the wheel's contact point enters the zone
+    leave_s: float
+
+    @property
+    def key(self) -> str:
+        return wheel_key(self.car, self.axle, self.side)
+
+    @property
+    def ratio(self) -> float:
+        return self.peak_n / self.nominal_n
+
+
+@dataclass
+class Passage(PassagePlan):
+    """A planned passage (:class:`~rail_dyn.model.passage_plan.PassagePlan`) and its stepping:
+    each group a :class:`~rail_dyn.Simulation`, the site's samples in time order."""
+
+    def group_start_m(self, g: Group) -> float:
+        """Chainage of the group's leading axle at its start."""
+        return self.scenario.vehicle_start_m + g.lead_m + self.travel(self.starts[g.index])
+
+    def simulation(self, g: Group) -> Simulation:
+        """The group's simulation, set up at its start (static equilibrium)."""
+        sc = self.scenario
+        k0 = self.starts[g.index]
+        if sc.contact.half_window_m is None:  # one window for all groups: the train's
+            # longest defect's, so that they share the modal basis and its tables (the
+            # wheels' zone in the window depends on it)
+            sc = replace(sc, contact=replace(sc.contact, half_window_m=self.half_window_m))
+        gsc = replace(sc, vehicle_start_m=self.group_start_m(g),
+                      distance_m=self.travel(self.counts[g.index]),
+                      defects=tuple(d for d in sc.defects if not isinstance(d, WHEEL_DEFECTS)))
+        return Simulation(gsc, g.placements, roll_offset_m=self.travel(k0))
+
+    def _zone_steps(self, g: Group, sim: Simulation) -> np.ndarray:
+        """(wheels, 2) local steps, multiples of ``every``, at which each wheel's contact
+        point enters and leaves the measuring zone."""
+        V, dt, e = self.scenario.speed, self.dt, self.every
+        x0 = sim.scenario.vehicle_start_m + sim.system.vehicle.x_offset
+        lo, hi = self.zone
+        enter = np.ceil((lo - x0) / (V * dt) / e).astype(np.int64) * e
+        leave = np.floor((hi - x0) / (V * dt) / e).astype(np.int64) * e
+        n = self.counts[g.index]
+        return np.clip(np.stack([enter, leave], 1), 0, n)
+
+    def run_group(self, g: Group, piece_samples: int = 256,
+                  keys: Optional[set] = None) -> Iterator[tuple]:
+        """Run group g: yields (block, None) per block of recorded samples (global steps),
+        then (None, [WheelTruth]) at its end. The truth peaks are per step: the kernel's
+        running peak is reset at each wheel's entry into the zone and read at its exit (both
+        on output steps); their time is the output sample's with the largest force."""
+        sim = self.simulation(g)
+        zs = self._zone_steps(g, sim)
+        n, k0, e = self.counts[g.index], self.starts[g.index], self.every
+        cuts = sorted({int(c) for c in zs.ravel()} | {0, n})
+        nw = len(g.wheels)
+        peak = np.full(nw, -np.inf)
+        sampled = np.full(nw, -np.inf)
+        at = np.zeros(nw, dtype=np.int64)
+        for a, b in zip(cuts, cuts[1:]):
+            sim.peak_force[:] = -np.inf
+            inside = (zs[:, 0] <= a) & (zs[:, 1] >= b)  # the wheels in the zone throughout
+            done = a
+            while done < b:
+                m = min(b - done, e * piece_samples)
+                blk = sim.record(m, e, ("sensors",))
+                done += m
+                f = blk["contact_force"]
+                j = np.argmax(f, 0)
+                fmax = f[j, np.arange(nw)]
+                later = inside & (fmax > sampled)
+                sampled[later] = fmax[later]
+                at[later] = blk["step"][j[later]] + k0
+                yield self._globalise(blk, k0, keys), None
+            better = inside & (sim.peak_force > peak)
+            peak[better] = sim.peak_force[better]
+        yield None, self._truths(g, sim, zs, peak, at)
+
+    def _globalise(self, blk: dict, k0: int, keys) -> dict:
+        out = {"step": blk["step"] + k0, "contact_force": blk["contact_force"]}
+        for k, v in blk.items():
+            if k.startswith("sensor.") and (keys is None or k in keys):
+                out[k] = np.nan_to_num(v)  # outside the group's window: nothing of it
+        return out
+
+    def _truths(self, g, sim, zs, peak, at) -> list:
+        dt = self.dt
+        k0 = self.starts[g.index]
+        loads = sim.system.static_loads
+        out = []
+        for i, (car, axle, side) in enumerate(g.wheels):
+            c = self.train.cars[car - 1]
+            out.append(WheelTruth(
+                car, axle, side, c.type, c.load if c.mass_kg is None else "mass",
+                float(loads[i]), float(peak[i]), float(at[i] * dt),
+                float((k0 + zs[i, 0]) * dt), float((k0 + zs[i, 1]) * dt)))
+        return out
+
+    def stream(self, progress: Optional[Callable[[float], None]] = None,
+               keys: Optional[set] = None) -> Iterator[tuple]:
+        """The site's samples in time order. Yields ("samples", block): every output step
+        from the first group's start to the run's end, ``step``, ``t``, the sensors' readings
+        summed over the groups (``sensor.*``; zero where no group was simulated: the rail at
+        rest) and ``truth``: (group, sample indices into the block, contact forces (k, w))
+        for each group simulated there; and ("group", (Group, [WheelTruth])) once a group has
+        passed the site, after the samples up to its end."""
+        buf = _SiteBuffer(self.starts[0], self.every)
+        total = sum(self.counts)
+        done = 0
+        for gi, g in enumerate(self.groups):
+            for blk, truths in self.run_group(g, keys=keys):
+                if blk is not None:
+                    buf.add(g.index, blk)
+                    continue
+                done += self.counts[gi]
+                if progress is not None:
+                    progress(done / total)
+                # later groups start later: everything before the next one's start is final
+                limit = (self.starts[gi + 1] if gi + 1 < len(self.groups)
+                         else self.steps + self.every)
+                out = buf.take(limit, self.dt)
+                if out is not None:
+                    yield "samples", out
+                yield "group", (g, truths)
+
+
+class _SiteBuffer:
+    """Sensor readings summed over groups on the output-step grid from ``base``, and the
+    groups' truth forces, until they are taken in time order."""
+
+    def __init__(self, base: int, every: int):
+        self.base, self.every = base, every
+        self.sums: dict = {}
+        self.size = 0
+        self.truth: list = []  # (group, steps, forces)
+
+    def add(self, group: int, blk: dict) -> None:
+        idx = (blk["step"] - self.base) // self.every
+        need = int(idx.max()) + 1
+        for k, v in blk.items():
+            if not k.startswith("sensor."):
+                continue
+            arr = self.sums.get(k)
+            if arr is None or arr.shape[0] < need:
+                grown = np.zeros((max(need, 2 * (0 if arr is None else arr.shape[0])),)
+                                 + v.shape[1:])
+                if arr is not None:
+                    grown[:arr.shape[0]] = arr
+                arr = self.sums[k] = grown
+            np.add.at(arr, idx, v)
+        self.size = max(self.size, need)
+        self.truth.append((group, blk["step"], blk["contact_force"]))
+
+    def take(self, limit: int, dt: float) -> Optional[dict]:
+        """The samples of output steps before ``limit``."""
+        n = max(0, -(-(limit - self.base) // self.every))
+        if n == 0:
+            return None
+        steps = self.base + self.every * np.arange(n, dtype=np.int64)
+        out = {"step": steps, "t": steps * dt}
+        for k, arr in self.sums.items():
+            if arr.shape[0] < n:
+                arr = self.sums[k] = np.concatenate(
+                    [arr, np.zeros((n - arr.shape[0],) + arr.shape[1:])])
+            out[k] = arr[:n].copy()
+            self.sums[k] = arr[n:].copy()
+        keep, truth = [], []
+        for g, st, f in self.truth:
+            sel = st < limit
+            if sel.any():
+                truth.append((g, (st[sel] - self.base) // self.every, f[sel]))
+            if (~sel).any():
+                keep.append((g, st[~sel], f[~sel]))
+        self.truth = keep
+        out["truth"] = truth
+        self.base += n * self.every
+        self.size = max(0, self.size - n)
+        return out
+
+
+def plan_passage(scenario: Scenario, train: Train, every: int, **kw) -> Passage:
+    """Check the train against the scenario and plan its passage (no simulation yet):
+    :func:`~rail_dyn.model.passage_plan.plan_train`'s plan, ready to step."""
+    plan = plan_train(scenario, train, every, **kw)
+    return Passage(**{f.name: getattr(plan, f.name) for f in fields(PassagePlan)})

@@ -1,0 +1,233 @@
+"""Wayside wheel impact load detector (WILD) core: per-wheel peak, nominal and impact ratio
+from crib shear circuits, with AAR/FRA alarm levels. No ROS, no I/O: arrays in, reports out.
+
+Principle (Battelle, US 4,701,866): load circuits over an instrumented length of at least one
+wheel circumference; each wheel's largest load is compared with set levels. A crib circuit
+reads the load on the rail between its two shear gauges, so it shows one pulse per wheel, the
+wheel's force while the wheel is in the crib and about zero otherwise. The k-th pulse on a rail's
+cribs belongs to the k-th wheel on that rail (axles in order of passage).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Optional, Sequence
+
+import numpy as np
+
+from ..model.schema import param
+
+__all__ = ["DetectorParams", "WheelPassage", "detect_impacts", "StreamingDetector",
+           "crib_chainage", "KIPS"]
+
+KIPS = 4448.2216  # N
+
+
+@dataclass(frozen=True)
+class DetectorParams:
+    warn_n: float = param(65 * KIPS, gt=0, unit="N", doc="owner notification level (WARN)",
+                          source="AAR programme: 65 kips (289 kN)")
+    error_n: float = param(90 * KIPS, gt=0, unit="N", doc="condemnable level (ERROR)",
+                           source="AAR; FRA Safety Advisory 2023-04: 90 kips (400 kN)")
+    ratio_warn: float = param(3.0, gt=1, unit="-", doc="impact ratio (peak / nominal) for WARN",
+                              source="a common flawed-wheel criterion (Europe)")
+    presence_n: float = param(10e3, gt=0, unit="N", doc="crib load above which a wheel is taken "
+                              "to be in the crib",
+                              source="below an empty 286k freight car's wheel (49,400 lb "
+                                     "light weight: 27 kN a wheel; issue 12: was 30 kN, which "
+                                     "lost empty cars and shifted the axle count)")
+    gain: float = param(1.0, gt=0, unit="-", doc="calibration gain on the crib loads (static "
+                        "calibration, AAR S-6101)")
+    segment_mass_kg: float = param(20.5, ge=0, unit="kg", doc="rail mass between a crib's "
+                                   "gauges: the crib accelerometer's reading times this is "
+                                   "added back (the shear difference misses the segment's own "
+                                   "inertia, large at an impact); 0 disables",
+                                   source="136RE, 67.4 kg/m x 0.3035 m gauge spacing")
+    merge_gap_s: float = param(0.01, gt=0, unit="s", doc="load pulses on one crib closer than "
+                               "this are one wheel (a flat unloads the wheel for a few ms); "
+                               "below the gap between two axles up to ~400 km/h")
+    min_pulse_s: float = param(0.0025, gt=0, unit="s", doc="shorter pulses are not wheels "
+                               "(impact waves running along the rail); a wheel takes ~4 ms to "
+                               "cross a crib even at 400 km/h")
+
+    def check(self, path: str) -> None:
+        from ..model.errors import ScenarioError
+        if self.error_n <= self.warn_n:
+            raise ScenarioError(f"{path or 'detector'}.error_n: got {self.error_n}; allowed: > "
+                                f"warn_n ({self.warn_n})")
+
+
+@dataclass
+class WheelPassage:
+    wheel: str              # "axle_1" ... in order of passage
+    side: str               # "left" / "right"
+    time_s: float           # time of the peak
+    peak_n: float
+    nominal_n: float
+    speed_kmh: float
+    n_cribs: int
+    level: str = "OK"
+    per_crib_n: list = field(default_factory=list)
+
+    @property
+    def impact_ratio(self) -> float:
+        return self.peak_n / self.nominal_n if self.nominal_n > 0 else math.inf
+
+    def as_status(self) -> dict:
+        """A diagnostic_msgs/DiagnosticStatus as a plain dict (for the message builders)."""
+        return {"level": self.level, "name": f"rail_dyn: wheel {self.wheel} {self.side}",
+                "message": f"peak {self.peak_n / 1e3:.1f} kN, nominal {self.nominal_n / 1e3:.1f}"
+                           f" kN, impact ratio {self.impact_ratio:.2f}",
+                "hardware_id": "wayside_impact_detector",
+                "values": {"wheel_id": self.wheel, "side": self.side,
+                           "peak_kn": f"{self.peak_n / 1e3:.2f}",
+                           "nominal_kn": f"{self.nominal_n / 1e3:.2f}",
+                           "impact_ratio": f"{self.impact_ratio:.3f}",
+                           "speed_kmh": f"{self.speed_kmh:.1f}", "time_s": f"{self.time_s:.6f}",
+                           "cribs": str(self.n_cribs)}}
+
+
+def pulses(t: np.ndarray, f: np.ndarray, threshold: float, merge_gap: float = 0.0,
+           min_duration: float = 0.0):
+    """(t_peak, peak, median, t_centre) of each run of f > threshold; runs separated by less
+    than ``merge_gap`` seconds are one; runs shorter than ``min_duration`` are dropped."""
+    above = np.nan_to_num(f, nan=0.0) > threshold
+    if not above.any():
+        return []
+    d = np.diff(above.astype(np.int8))
+    starts = list(np.flatnonzero(d == 1) + 1)
+    stops = list(np.flatnonzero(d == -1) + 1)
+    if above[0]:
+        starts.insert(0, 0)
+    if above[-1]:
+        stops.append(above.size)
+    runs = []
+    for a, b in zip(starts, stops):
+        if runs and t[a] - t[runs[-1][1] - 1] < merge_gap:
+            runs[-1][1] = b
+        else:
+            runs.append([a, b])
+    out = []
+    for a, b in runs:
+        if t[b - 1] - t[a] < min_duration:
+            continue
+        seg = np.nan_to_num(f[a:b], nan=0.0)
+        i = a + int(np.argmax(seg))
+        # the median of a crib pulse (a trapezoid with a wide top) is its plateau: the wheel's
+        # nominal load while inside the crib
+        out.append((float(t[i]), float(f[i]), float(np.median(seg)), float(t[a:b].mean())))
+    return out
+
+
+def detect_impacts(t: np.ndarray, crib_load: np.ndarray, names: Sequence[str],
+                   chainage: Sequence[float], params: Optional[DetectorParams] = None,
+                   crib_accel: Optional[np.ndarray] = None) -> list[WheelPassage]:
+    """Wheel passages from crib-circuit load histories.
+
+    Args:
+        t: (n,) sample times, s.
+        crib_load: (n, cribs) loads, N (NaN where a circuit has no reading yet).
+        crib_accel: (n, cribs) downward rail accelerations at the crib centres, m/s^2, for
+            the inertia correction (optional).
+        names: crib names ending in ``_left`` or ``_right`` (the rail).
+        chainage: crib centre chainages, m (speed estimate).
+        params: levels and thresholds.
+    """
+    p = params or DetectorParams()
+    load = np.asarray(crib_load, dtype=float)
+    if crib_accel is not None and p.segment_mass_kg > 0:
+        load = load + p.segment_mass_kg * np.nan_to_num(np.asarray(crib_accel, dtype=float))
+    sides: dict[str, list] = {"left": [], "right": []}
+    for c, name in enumerate(names):
+        side = "left" if name.endswith("left") else "right"
+        sides[side].append((chainage[c], pulses(t, p.gain * load[:, c], p.presence_n,
+                                                p.merge_gap_s, p.min_pulse_s)))
+    out = []
+    for side, cribs in sides.items():
+        if not cribs:
+            continue
+        n_wheels = min(len(pl) for _, pl in cribs)
+        for w in range(n_wheels):
+            peaks = np.array([pl[w][1] for _, pl in cribs])
+            plateaus = np.array([pl[w][2] for _, pl in cribs])
+            centres = np.array([pl[w][3] for _, pl in cribs])
+            x = np.array([x for x, _ in cribs])
+            speed = float(np.polyfit(centres, x, 1)[0] * 3.6) if len(cribs) > 1 else math.nan
+            i = int(np.argmax(peaks))
+            wp = WheelPassage(wheel=f"axle_{w + 1}", side=side, time_s=cribs[i][1][w][0],
+                              peak_n=float(peaks[i]), nominal_n=float(np.median(plateaus)),
+                              speed_kmh=speed, n_cribs=len(cribs),
+                              per_crib_n=[float(v) for v in peaks])
+            if wp.peak_n >= p.error_n:
+                wp.level = "ERROR"
+            elif wp.peak_n >= p.warn_n or wp.impact_ratio >= p.ratio_warn:
+                wp.level = "WARN"
+            out.append(wp)
+    return sorted(out, key=lambda w: (w.wheel, w.side))
+
+
+def crib_chainage(name: str, spacing: float = 0.6069) -> float:
+    """Zone naming convention: ``crib_<k>_<side>`` lies between sleepers k and k+1."""
+    parts = name.split("_")
+    try:
+        return (int(parts[1]) + 0.5) * spacing
+    except (IndexError, ValueError):
+        raise ValueError(f"crib name {name!r}: expected crib_<sleeper index>_<left|right>") \
+            from None
+
+
+class StreamingDetector:
+    """Feeds crib samples as they arrive; reports each wheel passage once, when the zone has
+    gone quiet after it (no crib loaded for ``merge_gap_s``). Fed a whole bag and flushed, it
+    gives exactly :func:`detect_impacts` on that bag: live and offline reports agree.
+    The built-in detector plugin 'crib' (``detector_plugins``)."""
+
+    Params = DetectorParams
+
+    def __init__(self, names: Sequence[str], params: Optional[DetectorParams] = None,
+                 spacing: float = 0.6069):
+        self.names = list(names)
+        self.params = params or DetectorParams()
+        self.chainage = [crib_chainage(n, spacing) for n in self.names]
+        self._t, self._load, self._acc = [], [], []
+        self._reported: set = set()
+        self._active = False
+        self._quiet_since = None
+
+    def feed(self, t: float, load: Sequence[float], accel: Optional[Sequence[float]] = None
+             ) -> list[WheelPassage]:
+        self._t.append(t)
+        self._load.append(np.asarray(load, dtype=float))
+        self._acc.append(np.full(len(self.names), np.nan) if accel is None
+                         else np.asarray(accel, dtype=float))
+        loaded = bool(np.nanmax(np.nan_to_num(self._load[-1], nan=0.0)) > self.params.presence_n)
+        if loaded:
+            self._active, self._quiet_since = True, None
+            return []
+        if self._active:
+            self._quiet_since = self._quiet_since if self._quiet_since is not None else t
+            if t - self._quiet_since >= self.params.merge_gap_s:
+                self._active = False
+                return self._new_passages()
+        return []
+
+    def flush(self) -> list[WheelPassage]:
+        return self._new_passages()
+
+    def all_passages(self) -> list[WheelPassage]:
+        if not self._t:
+            return []
+        acc = np.array(self._acc)
+        return detect_impacts(np.array(self._t), np.array(self._load), self.names,
+                              self.chainage, self.params,
+                              None if np.all(np.isnan(acc)) else acc)
+
+    def _new_passages(self) -> list[WheelPassage]:
+        out = []
+        for w in self.all_passages():
+            key = (w.wheel, w.side)
+            if key not in self._reported:
+                self._reported.add(key)
+                out.append(w)
+        return out
