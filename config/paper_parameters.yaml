@@ -72,3 +72,23 @@ integrator:
   contact_predictor: true  # evaluate the contact at the Newmark-predicted positions of the step's end (true) or at the step's start (false, as the paper's flow chart); assumption: halves the lag of the explicit coupling
   kernel: "auto"  # stepping kernel: 'reference' NumPy/SciPy; 'compiled' the same algorithm in numba; 'modal' the track in complex modal coordinates, stepped mode by mode (numba, Newmark average acceleration only); 'auto' modal where numba imports, beta, gamma are 1/4, 1/2 and the track is an endless window of at most 40 sleepers, else compiled where numba imports, else reference; assumption: an implementation choice, not physics; compiled reproduces the reference to round-off, modal with all modes too, truncated within the stated tolerances (tests)
   modal_cutoff_hz: null  # Hz; modal kernel: keep the track's undamped modes up to this frequency and replace the rest by their static response (residual flexibility); null: keep all modes (the reference path's answers to round-off); assumption: a speed/accuracy choice; see docs/performance.md
+instruments:
+  enabled: false  # pass the wayside sensors' force and acceleration channels through the instrument chain (the truth stays clean); assumption: off, the model's own signals unless asked
+  seed: 0  # -; seed of the calibration draws and the noise (each channel its own stream, from the seed and its name); assumption: any; a campaign sweeps it
+  alias_free_fraction: 0.45  # -; anti-aliasing filter's pass band edge, a fraction of the acquisition rate; assumption: the NI 9237 / 9234 class, alias-free to 0.45 fs
+  stopband_fraction: 0.55  # -; the filter's stop band edge (fraction of the acquisition rate); what lies above it is attenuated by >= 60 dB; assumption: the NI 9237 / 9234 class, stop band from 0.55 fs; 60 dB (the modules give about 100 dB)
+  oversample: 4  # -; simulation samples an acquisition sample that the anti-aliasing filter sees (at least; the nearest divisor of the steps an output); assumption, measured on wayside_wheel_flat, noise off: the flat's detected peak 307.5 kN at 6x (the default's divisor of 18 steps), within 0.15 % of 3x, 9x and every step; 2x reads 0.7 % lower (content above 1.55 fs folds into the band)
+  force:  # strain-gauge channels
+    full_scale_n: 600000.0  # N; input range +-full scale: a load beyond it clips; assumption: 1.5x the FRA's 400 kN condemning level, so that every alarm level is inside the range (wayside-detector notes)
+    adc_bits: 24  # -; ADC resolution over +-full scale; assumption: the NI 9237 class, a 24-bit delta-sigma ADC a channel
+    noise_rms_n: 300.0  # N; white noise RMS over the acquisition band; assumption: 5e-4 of full scale, a strain-gauge bridge's noise at 10 kS/s on a 24-bit bridge module (NI 9237 class), dominated by the gauges and cabling
+    flicker_corner_hz: 10.0  # Hz; 1/f noise corner: below it 1/f noise exceeds the white (its spectral density equals the white's at the corner); 0: none; assumption: a bridge amplifier's 1/f corner is typically 1-10 Hz
+    gain_scatter: 0.01  # -; standard deviation of a gauge's calibration gain error (fraction); assumption: +-1 % gauge-factor tolerance of foil strain gauges; a static calibration (AAR S-6101, wayside-detector notes) leaves about this
+    offset_scatter_n: 500.0  # N; standard deviation of a gauge's zero offset; assumption: bridge zero drift between calibrations, 1e-3 of full scale
+  acceleration:  # accelerometer channels
+    full_scale_m_s2: 4903.325  # m/s^2; input range +-full scale (500 g): beyond it clips; assumption: a +-500 g IEPE accelerometer, a usual range for rail-mounted shock and vibration sensors
+    adc_bits: 24  # -; ADC resolution over +-full scale; assumption: the NI 9234 class, a 24-bit delta-sigma ADC a channel
+    noise_rms_m_s2: 0.5  # m/s^2; white noise RMS over the acquisition band; assumption: broadband resolution of a 10 mV/g IEPE accelerometer, about 0.05 g RMS
+    flicker_corner_hz: 1.0  # Hz; 1/f noise corner (see force); 0: none; assumption: IEPE electronics, 1/f below about 1 Hz
+    gain_scatter: 0.02  # -; standard deviation of a sensor's sensitivity error; assumption: calibrated sensitivity within a few % (IEPE datasheets give +-5 % uncalibrated)
+    offset_scatter_m_s2: 0.0  # m/s^2; standard deviation of a zero offset; assumption: IEPE sensors are AC coupled, no DC offset

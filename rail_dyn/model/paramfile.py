@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import typing
 
+from .instruments import InstrumentParams
 from .params import ContactParams, IntegratorParams, TrackParams, VehicleParams
 
 __all__ = ["render_parameters"]
@@ -56,7 +57,8 @@ def _render(cls, indent: int) -> list[str]:
 def render_parameters() -> str:
     out = [HEADER]
     for key, cls in (("vehicle", VehicleParams), ("track", TrackParams),
-                     ("contact", ContactParams), ("integrator", IntegratorParams)):
+                     ("contact", ContactParams), ("integrator", IntegratorParams),
+                     ("instruments", InstrumentParams)):
         out.append(f"{key}:")
         out += _render(cls, 1)
     return "\n".join(out) + "\n"

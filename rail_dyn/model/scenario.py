@@ -18,6 +18,7 @@ from typing import Any, Mapping, Optional
 
 from .defects import RAIL_NAMES, WHEEL_DEFECTS, parse_defect
 from .errors import ScenarioError, ScenarioWarning
+from .instruments import InstrumentParams
 from .contact import DT_CONTACT_FRACTION, half_window, step_limit_s
 from .params import ContactParams, IntegratorParams, TrackParams, VehicleParams
 from .schema import build, param
@@ -87,6 +88,9 @@ class Scenario:
     contact: ContactParams = param(default_factory=ContactParams, doc="contact")
     integrator: IntegratorParams = param(default_factory=IntegratorParams, doc="integrator")
     output: OutputParams = param(default_factory=OutputParams, doc="outputs")
+    instruments: InstrumentParams = param(
+        default_factory=InstrumentParams, doc="the wayside sensors' instrument chain: noise, "
+        "ADC, anti-aliasing, calibration (model/instruments.py); off by default")
     defects: tuple = param((), doc="wheel and rail defects (list of mappings with 'type')")
     sensors: tuple = param((), doc="wayside sensors (list of mappings with 'kind')")
     train: Optional[str] = param(None, doc="a whole train past the site instead of the one "

@@ -175,6 +175,7 @@ def run_case(spec: CampaignSpec, case: Case, bag_dir: Optional[str] = None) -> d
     from ..wayside.detector_plugins import detector_spec
     from ..wayside.impact_detector import DetectorParams
     from ..stepping.simulation import Simulation
+    from ..wayside.instrument import site_instruments
     from .detect_replay import detect_arrays, score_arrays
     t0, c0 = time.perf_counter(), time.process_time()
     sc = load_scenario(spec.base, case.overrides)
@@ -185,6 +186,8 @@ def run_case(spec: CampaignSpec, case: Case, bag_dir: Optional[str] = None) -> d
                             f"this release: one-truck scenarios")
     sim = Simulation(sc)
     every = max(1, math.floor(1.0 / (spec.output_rate_hz * sim.dt)))
+    inst = site_instruments(sc, every)  # the sensors as measured, where enabled
+    rec_every = every if inst is None else inst.record_every
     n = int(round(sc.distance_m / sc.speed / sim.dt))
     cribs = [s.name for s in sc.sensors if s.kind == "crib"]
     blocks = []
@@ -192,10 +195,11 @@ def run_case(spec: CampaignSpec, case: Case, bag_dir: Optional[str] = None) -> d
     while done + every <= n:
         k = min(n - done, 4096 * every)
         k -= k % every
-        blk = sim.record(k, every, ("sensors",))
+        blk = sim.record(k, rec_every, ("sensors",))
         done += k
-        blocks.append({key: blk[key] for key in blk if key in ("t", "contact_force")
-                       or key.startswith("sensor.")})
+        blk = {key: blk[key] for key in blk if key in ("step", "t", "contact_force")
+               or key.startswith("sensor.")}
+        blocks.append(blk if inst is None else inst.measure(blk))
     data = {k: np.concatenate([b[k] for b in blocks]) for k in blocks[0]} if blocks else {}
     rows = []
     if cribs and data:

@@ -25,6 +25,7 @@ from msg_adapters.typestore import serialize
 from ..model.errors import ScenarioError, SimulationDiverged
 from ..model.scenario import Scenario
 from ..stepping.simulation import Simulation, as_block
+from ..wayside.instrument import site_instruments
 
 __all__ = ["SimulatorService", "RunSummary", "StopOnSignal", "sleeper_channel_names",
            "service_topics", "SiteEncoders"]
@@ -148,6 +149,10 @@ class SimulatorService:
         self.topics = service_topics(scenario, namespace)
         self.sim = Simulation(scenario)
         self.every = max(1, math.floor(1.0 / (output_rate_hz * self.sim.dt)))
+        self.instruments = site_instruments(scenario, self.every)
+        #: steps between recorded samples: the outputs', or faster for the instruments' filter
+        self.record_every = (self.instruments.record_every if self.instruments is not None
+                             else self.every)
         self.diag_every = max(1, round(diagnostics_period_s / (self.every * self.sim.dt)))
         self.sleeper_names = sleeper_channel_names(self.sleeper_sensors)
         self._encoders = {
@@ -164,11 +169,17 @@ class SimulatorService:
         """Simulated time of the current step, exact: step counter x dt (ns)."""
         return self.sim.step_index * self.dt_ns
 
+    def _measured(self, block: dict) -> dict:
+        """The block through the instrument chain (its acquisition samples), where enabled."""
+        return block if self.instruments is None else self.instruments.measure(block)
+
     def block_messages(self, block: dict) -> list[tuple[Topic, list, Optional[np.ndarray]]]:
         """The messages of a block of output samples (``Simulation.record`` arrays), per
         topic: (topic, S CDR messages, which samples carry one: None for all), encoded in
         bulk, in the order a sample's messages are published."""
         steps = np.asarray(block["step"], dtype=np.int64)
+        if not steps.size:  # (a block of fast samples before the next acquisition sample)
+            return []
         ns = steps * self.dt_ns
         enc = self._encoders
         out = [(self.topics["/clock"], [cdr.clock(int(x)) for x in ns], None)]
@@ -219,7 +230,7 @@ class SimulatorService:
                             / sim.dt))
         # compiled before the clock starts (DDS discovery goes on meanwhile): the first
         # sample is then not followed by a compile's pause, and a paced run keeps its pace
-        sim.warm_up(self.every, ("sensors",))
+        sim.warm_up(self.record_every, ("sensors",))
         self._t0 = t0 = time.monotonic()
         count = 0
         k = 0
@@ -229,7 +240,7 @@ class SimulatorService:
         # samples a kernel call: long calls; short ones when paced, so that publishing keeps
         # to the pace within about a millisecond of simulated time
         piece = self.every * (max(1, int(1e-3 / (self.every * sim.dt))) if pace > 0 else 256)
-        block = as_block(sim.sample())
+        block = self._measured(as_block(sim.sample()))
         last = sim.step_index
         try:
             while True:
@@ -261,12 +272,13 @@ class SimulatorService:
                 if n % self.every and n > self.every:
                     n -= n % self.every  # the last sample at the end of the run
                 if n >= self.every:
-                    block = sim.record(n, self.every, ("sensors",))
+                    block = sim.record(n, self.record_every, ("sensors",))
                 else:
                     sim.step(n)
                     block = {}
                 if not block or int(block["step"][-1]) != sim.step_index:
                     block = _with_sample(block, sim.sample())
+                block = self._measured(block)
                 if pace > 0:
                     ahead = sim.t / pace - (time.monotonic() - t0)
                     if ahead > 0:

@@ -30,6 +30,7 @@ from ..model.errors import ScenarioError
 from ..model.passage_plan import wheel_key
 from ..stepping.passage import Passage, plan_passage
 from ..model.scenario import Scenario
+from ..wayside.instrument import site_instruments
 from .sim_service import RunSummary, SiteEncoders, service_topics
 
 __all__ = ["TrainService", "service_for"]
@@ -63,7 +64,11 @@ class TrainService:
         self.scenario = scenario
         self.train = scenario.load_train()
         self.every = max(1, math.floor(1.0 / (output_rate_hz * scenario.dt)))
-        self.passage: Passage = plan_passage(scenario, self.train, self.every)
+        self.instruments = site_instruments(scenario, self.every)
+        #: the passage's samples: the outputs', or faster for the instruments' filter
+        self.record_every = (self.instruments.record_every if self.instruments is not None
+                             else self.every)
+        self.passage: Passage = plan_passage(scenario, self.train, self.record_every)
         self.topics = service_topics(scenario, namespace)
         self.diag_every = max(1, round(diagnostics_period_s / (self.every * scenario.dt)))
         self.wall_clock_diagnostics = bool(wall_clock_diagnostics)
@@ -141,6 +146,18 @@ class TrainService:
                 self._truth_enc.clear()
             enc = self._truth_enc[names] = cdr.joint_state("track", list(names), True, False)
         return enc
+
+    def _measured(self, block: dict) -> dict:
+        """The block through the instrument chain (its acquisition samples), where enabled;
+        its truth forces kept at those samples (they stay clean)."""
+        if self.instruments is None:
+            return block
+        keep = np.asarray(block["step"]) % self.every == 0
+        pos = np.cumsum(keep) - 1
+        truth = [(g, pos[idx[keep[idx]]], f[keep[idx]]) for g, idx, f in block["truth"]]
+        out = self.instruments.measure({k: v for k, v in block.items() if k != "truth"})
+        out["truth"] = [t for t in truth if t[1].size]
+        return out
 
     def _truth_forces(self, block: dict, ns: np.ndarray) -> list:
         """One JointState a sample: the wheels simulated at it (one or two groups), encoded
@@ -236,6 +253,9 @@ class TrainService:
                     self.truths += truths
                     self.peak_n = max([self.peak_n] + [w.peak_n for w in truths])
                     write(T[TRUTH_WHEELS], self.truth_message(last_ns, truths), last_ns)
+                    continue
+                item = self._measured(item)
+                if not item["step"].size:
                     continue
                 ns_all = item["step"] * self.dt_ns
                 per_topic = [(T["/clock"], [cdr.clock(int(x)) for x in ns_all], None)]
