@@ -147,7 +147,7 @@ def test_a_train_keeps_its_truth_forces_at_the_acquisition_samples():
     f = np.arange(steps.size * 4.0).reshape(-1, 4)
     block = {"step": steps, "contact_force": f, "sensor.crib_1_left.force": np.zeros(steps.size),
              "truth": [(0, np.arange(10, 40), f[10:40])]}
-    out = svc._measured(block)
+    out = svc.measured(block)
     kept = steps % EVERY == 0
     assert np.array_equal(out["step"], steps[kept])
     (g, idx, tf), = out["truth"]

@@ -228,6 +228,32 @@ def test_detect_names_every_wheel_of_the_train_and_scores_it(train_bag):
 
 
 @needs_numba
+def test_a_campaign_case_of_a_train_scores_it_as_detect_does_on_its_bag(train_bag):
+    """Issue 14: a campaign's base may be a train. Its case runs in memory (no bag) and gives
+    the rows `rail-dyn detect --json` gives on the same train's bag."""
+    import json
+    import subprocess
+    import sys
+
+    from rail_dyn.service.campaign import run_case, spec_from_mapping
+    out, _ = train_bag
+    spec = spec_from_mapping({"base": str(out.parent / "sc.yaml"),
+                              "axes": {"speed_kmh": [100.0]}})
+    rows = run_case(spec, spec.cases[0])["rows"]
+    run = subprocess.run([sys.executable, "-m", "rail_dyn", "detect", str(out), "--json"],
+                         capture_output=True, text=True, timeout=300)
+    want = json.loads(run.stdout)["passages"]
+    assert len(rows) == len(want) == 16
+    for got, exp in zip(rows, want):
+        assert got["key"] == exp["key"] and got["level"] == exp["level"], (got, exp)
+        for k in ("peak_kn", "nominal_kn", "impact_ratio"):
+            assert got[k] == pytest.approx(exp[k], rel=1e-9), (k, got, exp)
+        # the bag's truth is text with 6 significant digits (wayside/truth/wheels)
+        assert got["true_peak_kn"] == pytest.approx(exp["true_peak_kn"], rel=1e-5)
+        assert got["error_pct"] == pytest.approx(exp["error_pct"], abs=2e-3)
+
+
+@needs_numba
 @pytest.mark.slow
 @pytest.mark.parametrize("with_flats", [False, True])
 def test_groups_match_one_long_fixed_track_carrying_the_whole_train(with_flats):

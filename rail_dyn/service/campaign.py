@@ -182,8 +182,7 @@ def run_case(spec: CampaignSpec, case: Case, bag_dir: Optional[str] = None) -> d
     det = detector_spec(spec.detector, spec.detector_params)
     params = det.params if isinstance(det.params, DetectorParams) else DetectorParams()
     if sc.train is not None:
-        raise ScenarioError(f"base: got a train scenario ({sc.train!r}); allowed in a campaign "
-                            f"this release: one-truck scenarios")
+        return _train_case(spec, case, sc, params, det, bag_dir, t0, c0)
     sim = Simulation(sc)
     every = max(1, math.floor(1.0 / (spec.output_rate_hz * sim.dt)))
     inst = site_instruments(sc, every)  # the sensors as measured, where enabled
@@ -219,4 +218,40 @@ def run_case(spec: CampaignSpec, case: Case, bag_dir: Optional[str] = None) -> d
         svc = SimulatorService(sc, output_rate_hz=spec.output_rate_hz,
                                wall_clock_diagnostics=False)
         svc.run([BagWriter(bag_dir)])
+    return {"rows": rows, "meta": meta}
+
+
+def _train_case(spec: CampaignSpec, case: Case, sc, params, det, bag_dir, t0, c0) -> dict:
+    """:func:`run_case` for a train: its passage by groups, the site's sums (through the
+    instruments where enabled) to the detector, each wheel named from the AEI consist and
+    scored against its truth (``detect_replay.score_train_arrays``, as ``rail-dyn detect``
+    does on the train's bag)."""
+    from .detect_replay import detect_arrays, score_train_arrays
+    from .train_service import TrainService
+    svc = TrainService(sc, output_rate_hz=spec.output_rate_hz, wall_clock_diagnostics=False)
+    cribs = [s.name for s in sc.sensors if s.kind == "crib"]
+    keys = {f"sensor.{c}.{q}" for c in cribs for q in ("force", "acceleration")}
+    truths, t, loads, acc = [], [], [], []
+    for kind, item in svc.passage.stream(keys=keys):
+        if kind == "group":
+            truths += item[1]
+            continue
+        item = svc.measured(item)
+        t.append(item["step"] * sc.dt)
+        loads.append(np.stack([item[f"sensor.{c}.force"] for c in cribs], 1))
+        acc.append(np.stack([item[f"sensor.{c}.acceleration"] for c in cribs], 1))
+    rows = []
+    if cribs and t:
+        passages, _ = detect_arrays(np.concatenate(t), np.concatenate(loads),
+                                    np.concatenate(acc), cribs, params, det)
+        truth = {w.key: {"true_peak_n": w.peak_n, "nominal_n": w.nominal_n} for w in truths}
+        rows = score_train_arrays(passages, truth, [v for _, v in svc.aei_events()], params)
+    meta = {"case_id": case.id, "case_index": case.index, "steps": svc.passage.steps,
+            "dt_s": sc.dt, "kernel": sc.integrator.resolved_kernel(),
+            "wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0,
+            "true_peak_kn_any": max([w.peak_n for w in truths], default=0.0) / 1e3}
+    if bag_dir is not None:
+        from msg_adapters.bag import BagWriter
+        TrainService(sc, output_rate_hz=spec.output_rate_hz,
+                     wall_clock_diagnostics=False).run([BagWriter(bag_dir)])
     return {"rows": rows, "meta": meta}

@@ -129,9 +129,17 @@ def score_train(bag_dir: str | Path, passages: list[WheelPassage],
     k-th wheel a rail's cribs saw is the train's k-th axle on that rail, 4 axles a car),
     scored against the simulator's truth of that wheel (``wayside/truth/wheels``); truth
     wheels the detector missed come as rows with level ``MISSED``."""
-    truth = train_truth(bag_dir, namespace)
+    return score_train_arrays(passages, train_truth(bag_dir, namespace),
+                              aei_events(bag_dir, namespace), levels)
+
+
+def score_train_arrays(passages: list[WheelPassage], truth: dict, events,
+                       levels: Optional[DetectorParams] = None) -> list[dict]:
+    """:func:`score_train` on what a run gave: ``truth`` key -> {true_peak_n, nominal_n}
+    (``wayside/truth/wheels``' values, or a run's in memory: campaigns), ``events`` the AEI
+    reader's values in order."""
     names = AxleNames()
-    for e in aei_events(bag_dir, namespace):
+    for e in events:
         names.add(e)
     rows, seen = [], set()
     for w in passages:

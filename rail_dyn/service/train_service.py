@@ -147,7 +147,7 @@ class TrainService:
             enc = self._truth_enc[names] = cdr.joint_state("track", list(names), True, False)
         return enc
 
-    def _measured(self, block: dict) -> dict:
+    def measured(self, block: dict) -> dict:
         """The block through the instrument chain (its acquisition samples), where enabled;
         its truth forces kept at those samples (they stay clean)."""
         if self.instruments is None:
@@ -254,7 +254,7 @@ class TrainService:
                     self.peak_n = max([self.peak_n] + [w.peak_n for w in truths])
                     write(T[TRUTH_WHEELS], self.truth_message(last_ns, truths), last_ns)
                     continue
-                item = self._measured(item)
+                item = self.measured(item)
                 if not item["step"].size:
                     continue
                 ns_all = item["step"] * self.dt_ns
