@@ -23,3 +23,13 @@ def test_bench_refuses_a_step_count_below_one(capsys):
     from rail_dyn.service.cli import main
     assert main(["bench", "--steps", "0"]) == 2
     assert "--steps: got 0; allowed: >= 1" in capsys.readouterr().err
+
+
+def test_campaign_scaling_grids_keep_the_mix_and_bad_counts_are_refused(capsys):
+    from rail_dyn.service.bench_campaign import scaling_grid
+    from rail_dyn.service.cli import main
+    for n in (10, 100, 1000):
+        lengths, speeds = scaling_grid(n)
+        assert abs(lengths * speeds / n - 1) < 0.1 and 1.0 <= lengths / speeds <= 1.6
+    assert main(["bench", "--campaign-scaling", "10,x"]) == 2
+    assert "--campaign-scaling: got '10,x'" in capsys.readouterr().err

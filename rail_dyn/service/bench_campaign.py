@@ -1,5 +1,6 @@
-"""Campaign benchmark (``rail-dyn bench --campaign N``): the first N cases of
-``flat_speed_sweep`` in one process, then on a 2-worker LocalCluster, cases per minute and
+"""Campaign benchmark (``rail-dyn bench --campaign N``): ``flat_speed_sweep`` on a grid of
+about N cases (:func:`sweep_spec`: the same ranges, so the same mix of run lengths) in one
+process, then on a 2-worker LocalCluster, cases per minute and
 their ratio, wall time (the claim of issue 14: >= 1.8x on 2 cores), and the scheduler's
 overhead per task (empty tasks). A measurement, never a test assertion."""
 
@@ -7,20 +8,17 @@ from __future__ import annotations
 
 import tempfile
 import time
-from dataclasses import replace
 from pathlib import Path
 
-__all__ = ["run_campaign_bench"]
+__all__ = ["run_campaign_bench", "run_scaling_bench", "scaling_grid", "sweep_spec"]
 
 
 def run_campaign_bench(n: int, workers: int = 2, say=print) -> dict:
     from dask.distributed import Client, LocalCluster
 
-    from .campaign import load_spec
     from .campaign_runner import _ONE_THREAD, run_campaign
     import os
-    spec = load_spec("flat_speed_sweep")
-    spec = replace(spec, cases=spec.cases[:n])
+    spec = sweep_spec(n)
     out = {}
     with tempfile.TemporaryDirectory(prefix="rail_dyn_bench_campaign_") as tmp:
         s = run_campaign(spec, Path(tmp) / "serial", serial=True, progress=False,
@@ -42,3 +40,40 @@ def run_campaign_bench(n: int, workers: int = 2, say=print) -> dict:
         f"{out['dask_s']:.1f} s ({out['dask_per_min']:.1f} cases/min): x{out['ratio']:.2f}; "
         f"scheduler overhead {out['overhead_ms_per_task']:.2f} ms a task (empty tasks)")
     return out
+
+
+def scaling_grid(n: int) -> tuple[int, int]:
+    """(flat lengths, speeds) of a flat_speed_sweep grid of about ``n`` cases over the same
+    ranges (so that the mix of run lengths, which grow as 1/speed, is the same at every n)."""
+    speeds = max(2, round((n * 8 / 10) ** 0.5))
+    return max(1, round(n / speeds)), speeds
+
+
+def sweep_spec(n: int):
+    """flat_speed_sweep's spec on a grid of about ``n`` cases (:func:`scaling_grid`)."""
+    from .campaign import spec_from_mapping
+    lengths, speeds = scaling_grid(n)
+    return spec_from_mapping({
+        "base": "wayside_wheel_flat", "detector": "crib",
+        "axes": {"defects.0.length_m": {"range": [0.01, 0.1], "num": lengths},
+                 "speed_kmh": {"range": [20.0, 160.0], "num": speeds}}},
+        name=f"flat_speed_sweep_{n}")
+
+
+def run_scaling_bench(ns, workers: int = 2, say=print) -> list[dict]:
+    """The LocalCluster on flat_speed_sweep grids of each size in ``ns``: wall time a case,
+    the cluster's start included (cost per case flat from 10 to 1,000 cases: issue 14)."""
+    from .campaign_runner import run_campaign
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="rail_dyn_bench_scaling_") as tmp:
+        for n in ns:
+            spec = sweep_spec(n)
+            s = run_campaign(spec, Path(tmp) / str(n), workers=workers, progress=False,
+                             say=lambda m: None)
+            row = {"cases": len(spec.cases), "wall_s": s["wall_s"],
+                   "per_case_s": s["wall_s"] / len(spec.cases),
+                   "cases_per_min": s["cases_per_min"], "failed": len(s["failed"])}
+            rows.append(row)
+            say(f"  {row['cases']:5d} cases  {row['wall_s']:7.1f} s  {row['per_case_s']:.3f} s "
+                f"a case  {row['cases_per_min']:6.1f} cases/min")
+    return rows

@@ -23,18 +23,31 @@ import json
 import os
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Callable, Optional
 
-from .campaign import CampaignSpec, run_case
-from ..stepping.modal_stepper import _one_blas_thread
 from ..model.errors import RailDynError
+from ..stepping.modal_stepper import _one_blas_thread
+from .campaign import CampaignSpec, run_case
 
 __all__ = ["run_campaign", "CampaignSummary", "read_results"]
 
 #: a worker's BLAS and numba: one thread (one worker a core)
 _ONE_THREAD = {v: "1" for v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS",
                                 "NUMBA_NUM_THREADS")}
+
+
+def _spawn_environ() -> dict:
+    """Dask's environment for new worker processes, less its ``MALLOC_TRIM_THRESHOLD_``:
+    glibc then returns every freed large array to the system and faults it in again on the
+    next (a case allocates and frees its track matrices and sample blocks): a case cost 14 %
+    more CPU in a worker than in a plain process, 15x the page faults (measured: 16 cases,
+    17.15 s against 15.7 s); without it the same as in a plain process (15.83 s)."""
+    import dask
+    env = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}))
+    env.pop("MALLOC_TRIM_THRESHOLD_", None)
+    return env
 
 
 class CampaignSummary(dict):
@@ -148,6 +161,7 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, scheduler: Optional
                 finished(c, _worker_case(spec, c, bag_root))
     else:
         _need()
+        import dask
         from dask.distributed import Client, LocalCluster, as_completed
         cluster = None
         if scheduler:
@@ -155,13 +169,17 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, scheduler: Optional
         else:
             n = workers or os.cpu_count() or 1
             os.environ.update(_ONE_THREAD)  # inherited by the worker processes
-            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                   dashboard_address=":0", silence_logs=40)
+            with dask.config.set({"distributed.nanny.pre-spawn-environ": _spawn_environ()}):
+                cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                       dashboard_address=":0", silence_logs=40)
             client = Client(cluster)
         say(f"  dask: {len(client.scheduler_info()['workers'])} workers, dashboard "
             f"{client.dashboard_link}")
         try:
-            futs = {client.submit(_worker_case, spec, c, bag_root, pure=False,
+            # each task carries the spec without its case list: with it, N tasks would ship
+            # N cases each (N^2: 200 MB of pickles for 1,000 cases)
+            light = replace(spec, cases=())
+            futs = {client.submit(_worker_case, light, c, bag_root, pure=False,
                                   key=f"case-{c.id}"): c for c in todo}
             for fut in as_completed(futs):
                 finished(futs[fut], fut.result())

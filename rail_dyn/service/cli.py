@@ -320,9 +320,23 @@ def cmd_bench(args) -> int:
     from .bench import markdown, run_bench
     if args.steps < 1:
         raise RailDynError(f"--steps: got {args.steps}; allowed: >= 1 (timed steps a case)")
-    pinned = (_one_core() if not (args.all_cores or args.campaign) else "all CPUs")
+    pinned = (_one_core() if not (args.all_cores or args.campaign or args.campaign_scaling)
+              else "all CPUs")
     if args.rounds < 1:
         raise RailDynError(f"--rounds: got {args.rounds}; allowed: >= 1")
+    if args.campaign_scaling:
+        from .bench_campaign import run_scaling_bench
+        try:
+            ns = [int(x) for x in args.campaign_scaling.split(",")]
+        except ValueError:
+            ns = []
+        if not ns or min(ns) < 2 or max(ns) > 100_000:
+            raise RailDynError(f"--campaign-scaling: got {args.campaign_scaling!r}; allowed: "
+                               f"comma-separated case counts, 2 to 100000 (e.g. 10,100,1000)")
+        print("campaign scaling: flat_speed_sweep grids on a 2-worker LocalCluster, wall time "
+              "(the cluster's start included)")
+        run_scaling_bench(ns)
+        return 0
     if args.campaign:
         from .bench_campaign import run_campaign_bench
         if args.campaign < 1:
@@ -482,8 +496,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--rounds", type=int, default=3,
                    help="--end-to-end: alternated rounds of each path and its stepping-only "
                    "baseline, best kept (default 3)")
-    s.add_argument("--campaign", type=int, metavar="N", help="N cases of flat_speed_sweep, "
-                   "one process against a 2-worker LocalCluster (issue 14)")
+    s.add_argument("--campaign", type=int, metavar="N",
+                   help="flat_speed_sweep on a grid of about N cases, one process against a "
+                   "2-worker LocalCluster (issue 14)")
+    s.add_argument("--campaign-scaling", metavar="NS",
+                   help="flat_speed_sweep grids of these case counts (e.g. 10,100,1000) on a "
+                   "2-worker LocalCluster: wall time a case (issue 14)")
     s.add_argument("--train", metavar="CARS",
                    help="trains of these car counts (e.g. 10,30,100) past the wayside site to "
                    "a bag: CPU time per car (issue 12)")
