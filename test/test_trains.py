@@ -205,8 +205,9 @@ def test_a_train_bag_has_no_topic_a_wheel_and_decodes_independently(train_bag):
     assert {len(n) for n, _ in forces} <= {0, 4, 8, 12}
 
 
-@needs_numba
-def test_detect_names_every_wheel_of_the_train_and_scores_it(train_bag):
+@pytest.fixture(scope="module")
+def train_report(train_bag):
+    """`rail-dyn detect BAG --json` of the 2-car train's bag, in a subprocess."""
     import json
     import subprocess
     import sys
@@ -214,7 +215,12 @@ def test_detect_names_every_wheel_of_the_train_and_scores_it(train_bag):
     run = subprocess.run([sys.executable, "-m", "rail_dyn", "detect", str(out), "--json"],
                          capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr
-    rep = json.loads(run.stdout)
+    return json.loads(run.stdout)
+
+
+@needs_numba
+def test_detect_names_every_wheel_of_the_train_and_scores_it(train_report):
+    rep = train_report
     keys = [p["key"] for p in rep["passages"]]
     assert sorted(keys) == sorted(f"{c}/{a}/{s}" for c in (1, 2) for a in range(1, 5)
                                   for s in ("left", "right"))
@@ -228,21 +234,15 @@ def test_detect_names_every_wheel_of_the_train_and_scores_it(train_bag):
 
 
 @needs_numba
-def test_a_campaign_case_of_a_train_scores_it_as_detect_does_on_its_bag(train_bag):
+def test_a_campaign_case_of_a_train_scores_it_as_detect_does(train_bag, train_report):
     """Issue 14: a campaign's base may be a train. Its case runs in memory (no bag) and gives
     the rows `rail-dyn detect --json` gives on the same train's bag."""
-    import json
-    import subprocess
-    import sys
-
     from rail_dyn.service.campaign import run_case, spec_from_mapping
     out, _ = train_bag
     spec = spec_from_mapping({"base": str(out.parent / "sc.yaml"),
                               "axes": {"speed_kmh": [100.0]}})
     rows = run_case(spec, spec.cases[0])["rows"]
-    run = subprocess.run([sys.executable, "-m", "rail_dyn", "detect", str(out), "--json"],
-                         capture_output=True, text=True, timeout=300)
-    want = json.loads(run.stdout)["passages"]
+    want = train_report["passages"]
     assert len(rows) == len(want) == 16
     for got, exp in zip(rows, want):
         assert got["key"] == exp["key"] and got["level"] == exp["level"], (got, exp)
