@@ -316,6 +316,18 @@ def _one_core() -> str:
     os.execve(sys.executable, [sys.executable, "-m", "rail_dyn", *sys.argv[1:]], env)
 
 
+def _counts(flag: str, text: str, lo: int, hi: int, what: str, example: str) -> list[int]:
+    """A comma-separated list of whole numbers in [lo, hi], or the error naming ``flag``."""
+    try:
+        ns = [int(x) for x in text.split(",")]
+    except ValueError:
+        ns = []
+    if not ns or min(ns) < lo or max(ns) > hi:
+        raise RailDynError(f"{flag}: got {text!r}; allowed: {what} {lo}-{hi}, "
+                           f"comma-separated (e.g. {example})")
+    return ns
+
+
 def cmd_bench(args) -> int:
     from .bench import markdown, run_bench
     if args.steps < 1:
@@ -326,13 +338,8 @@ def cmd_bench(args) -> int:
         raise RailDynError(f"--rounds: got {args.rounds}; allowed: >= 1")
     if args.campaign_scaling:
         from .bench_campaign import run_scaling_bench
-        try:
-            ns = [int(x) for x in args.campaign_scaling.split(",")]
-        except ValueError:
-            ns = []
-        if not ns or min(ns) < 2 or max(ns) > 100_000:
-            raise RailDynError(f"--campaign-scaling: got {args.campaign_scaling!r}; allowed: "
-                               f"comma-separated case counts, 2 to 100000 (e.g. 10,100,1000)")
+        ns = _counts("--campaign-scaling", args.campaign_scaling, 2, 100_000, "case counts",
+                     "10,100,1000")
         print("campaign scaling: flat_speed_sweep grids on a 2-worker LocalCluster, wall time "
               "(the cluster's start included)")
         run_scaling_bench(ns)
@@ -347,13 +354,7 @@ def cmd_bench(args) -> int:
         return 0
     if args.train:
         from .bench_train import markdown_train, run_train_bench
-        try:
-            cars = [int(x) for x in args.train.split(",")]
-        except ValueError:
-            cars = []
-        if not cars or min(cars) < 1 or max(cars) > 1000:
-            raise RailDynError(f"--train: got {args.train!r}; allowed: car counts 1-1000, "
-                               f"comma-separated (e.g. 10,30,100)")
+        cars = _counts("--train", args.train, 1, 1000, "car counts", "10,30,100")
         print(f"train benchmark, unit trains of {args.train} loaded 286k cars at 100 km/h to a "
               f"bag, {pinned}, CPU time")
         rows = run_train_bench(cars)

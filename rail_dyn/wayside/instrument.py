@@ -164,8 +164,8 @@ class SiteInstruments:
                 out[k] = v[keep]
                 continue
             x = v.reshape(v.shape[0], int(np.prod(v.shape[1:]))).astype(float)
-            cols = [self._channel(k, j).digital(self._channel(k, j).analog(x[:, j])[keep])
-                    for j in range(x.shape[1])]
+            chans = [self._channel(k, j) for j in range(x.shape[1])]
+            cols = [ch.digital(ch.analog(x[:, j])[keep]) for j, ch in enumerate(chans)]
             out[k] = np.stack(cols, 1).reshape((int(keep.sum()),) + v.shape[1:])
         return out
 
