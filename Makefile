@@ -36,8 +36,12 @@ example-bag: $(VENV)/.installed
 	$(VENV)/bin/rail-dyn run wayside_wheel_flat --set integrator.kernel=reference --out bags/wayside_wheel_flat
 	$(PY) -c 'import json, platform, numpy, scipy; print(json.dumps({"numpy": numpy.__version__, "scipy": scipy.__version__, "machine": platform.machine()}))' > bags/wayside_wheel_flat.made_with.json
 
+# two pytest-xdist workers: half the suite waits on DDS discovery, paced runs and process
+# start-ups, so the other core runs the numerical tests meanwhile; every test with DDS traffic
+# is in the group "dds", which one worker runs in order (setup.cfg)
+TEST_WORKERS ?= 2
 test: $(VENV)/.installed
-	$(PY) -m pytest -q -ra
+	$(PY) -m pytest -q -ra -n $(TEST_WORKERS) --dist loadgroup
 
 test-fast: $(VENV)/.installed
 	$(PY) -m pytest -q -ra -m "not slow"

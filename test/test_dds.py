@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.xdist_group("dds")  # one worker for all DDS traffic (setup.cfg)
 cyclonedds = pytest.importorskip("cyclonedds", reason="cyclonedds (pip) is not installed")
 
 from cyclonedds.core import Policy  # noqa: E402

@@ -72,6 +72,7 @@ def test_bad_compression_is_refused():
         McapWriter(io.BytesIO(), compression="lz4")
 
 
+@pytest.mark.xdist_group("dds")  # its `--transport dds` row publishes on domain 0
 def test_end_to_end_bench_runs_every_installed_path():
     p = subprocess.run([sys.executable, "-m", "rail_dyn", "bench", "--end-to-end",
                         "--steps", "400", "--rounds", "1", "--all-cores"],

@@ -67,6 +67,7 @@ def test_launch_file_compiles():
 
 
 @needs_rclpy
+@pytest.mark.xdist_group("dds")  # an rclpy node in this process, on the environment's domain
 def test_simulator_node_publishes_and_records(tmp_path):
     import rclpy
     from rail_dyn.ros.simulator_node import SimulatorNode

@@ -17,10 +17,11 @@ from pathlib import Path
 
 import pytest
 
-pytestmark = pytest.mark.skipif(
+pytestmark = [pytest.mark.skipif(
     importlib.util.find_spec("rclpy") is None,
     reason="rclpy is not installed: `pip install -e '.[ros]'` (ROS 2 Jazzy wheels, CPython "
-           "3.11-3.13) or source a Jazzy install")
+           "3.11-3.13) or source a Jazzy install"),
+    pytest.mark.xdist_group("dds")]  # one worker runs every test with DDS traffic (setup.cfg)
 
 from msg_adapters.bag import read_bag  # noqa: E402
 from msg_adapters.typestore import type_hash  # noqa: E402
@@ -186,14 +187,17 @@ def _wait_sim_time(bag, t_s: float, timeout: float) -> None:
 @pytest.mark.slow
 def test_simulator_first_then_detectors_joining_before_and_during_the_passage(tmp_path):
     """Simulator first (paced: 0.005 of real time; a wheel first loads a crib at 0.023 s of
-    simulated time, 4.6 s into the run). A detector started at once gets the whole run (the
-    simulator waits for the subscribers in the graph to match before its first sample); one
+    simulated time, 4.6 s into the run). A detector started at once gets the whole run: the
+    simulator waits for it (min_subscribers 1, as `rail-dyn wayside` passes; with 0 it waits
+    only for the subscribers its graph already shows, and a detector whose start-up on a
+    loaded machine outlasts the simulator's set-up plus the 1 s settle misses the first
+    samples, which is what the volatile QoS means, not a fault); one
     started once it publishes joined late but before the first wheel reached the zone: the
     same report, and it says it joined late; one started inside the passage says so and
     reports no partial wheel."""
     bag = tmp_path / "bag"
     sim = simulator("/rail_dyn", "scenario:=wayside_wheel_flat", f"record_bag:={bag}",
-                    "pace:=0.005")
+                    "pace:=0.005", "min_subscribers:=1", "match_wait_s:=30.0")
     sl = Lines(sim)
     first = detector("/rail_dyn", "-r", "__node:=det_first", "-r",
                      "wayside/impacts:=wayside/impacts_first")
@@ -438,7 +442,10 @@ def test_the_rclpy_simulator_runs_a_train_as_rail_dyn_run_does(tmp_path):
     det_node = detector("/rail_dyn")
     det_lines = Lines(det_node)
     det_lines.wait_for("listening on")
-    sim = simulator("/rail_dyn", f"scenario:={sc}", f"record_bag:={node_bag}")
+    # outputs at 2.5 kHz, not 10: the node publishes and the live detector decodes a quarter
+    # of the messages (this test is about a train, not the rate; 40 s less)
+    sim = simulator("/rail_dyn", f"scenario:={sc}", f"record_bag:={node_bag}",
+                    "output_rate_hz:=2500.0")
     lines = Lines(sim)
     _finish(sim, timeout=300)
     assert sim.returncode == 0, lines.text()
@@ -446,7 +453,8 @@ def test_the_rclpy_simulator_runs_a_train_as_rail_dyn_run_does(tmp_path):
     det_node.send_signal(signal.SIGINT)
     _finish(det_node, timeout=60)
     live = sorted(line.split("]: ", 1)[1] for _, line in det_lines.lines if "]: axle_" in line)
-    run = subprocess.run(PY + ["rail_dyn", "run", str(sc), "--out", str(cli_bag)],
+    run = subprocess.run(PY + ["rail_dyn", "run", str(sc), "--rate", "2500", "--out",
+                               str(cli_bag)],
                          capture_output=True, text=True, env=_env(), cwd=ROOT, timeout=300)
     assert run.returncode == 0, run.stderr
 
