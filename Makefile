@@ -41,7 +41,7 @@ example-bag: $(VENV)/.installed
 # is in the group "dds", which one worker runs in order (setup.cfg)
 TEST_WORKERS ?= 2
 test: $(VENV)/.installed
-	$(PY) -m pytest -q -ra -n $(TEST_WORKERS) --dist loadgroup
+	$(PY) -m pytest -q -ra -n $(TEST_WORKERS) --dist loadgroup --durations=25
 
 test-fast: $(VENV)/.installed
 	$(PY) -m pytest -q -ra -m "not slow"

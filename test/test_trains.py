@@ -246,8 +246,10 @@ def test_a_campaign_case_of_a_train_scores_it_as_detect_does(train_bag, train_re
     assert len(rows) == len(want) == 16
     for got, exp in zip(rows, want):
         assert got["key"] == exp["key"] and got["level"] == exp["level"], (got, exp)
+        # 1e-7: the two processes may each compute the modal basis (another BLAS thread
+        # count, other round-off: 1.1e-9 seen under pytest-xdist), not share one
         for k in ("peak_kn", "nominal_kn", "impact_ratio"):
-            assert got[k] == pytest.approx(exp[k], rel=1e-9), (k, got, exp)
+            assert got[k] == pytest.approx(exp[k], rel=1e-7), (k, got, exp)
         # the bag's truth is text with 6 significant digits (wayside/truth/wheels)
         assert got["true_peak_kn"] == pytest.approx(exp["true_peak_kn"], rel=1e-5)
         assert got["error_pct"] == pytest.approx(exp["error_pct"], abs=2e-3)
