@@ -38,10 +38,12 @@ example-bag: $(VENV)/.installed
 
 # two pytest-xdist workers: half the suite waits on DDS discovery, paced runs and process
 # start-ups, so the other core runs the numerical tests meanwhile; every test with DDS traffic
-# is in the group "dds", which one worker runs in order (setup.cfg)
+# is in the group "dds", which one worker runs in order (setup.cfg). BLAS single-threaded: two
+# workers already use both cores, and OpenBLAS threads spinning against them made the train
+# tests' eigensolves 10x slower (155 s for a 16 s fixture, measured)
 TEST_WORKERS ?= 2
 test: $(VENV)/.installed
-	$(PY) -m pytest -q -ra -n $(TEST_WORKERS) --dist loadgroup --durations=25
+	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 $(PY) -m pytest -q -ra -n $(TEST_WORKERS) --dist loadgroup --durations=25
 
 test-fast: $(VENV)/.installed
 	$(PY) -m pytest -q -ra -m "not slow"
