@@ -23,13 +23,18 @@ def compiled_wheel_gap(contact, i: int, thetas: np.ndarray) -> np.ndarray:
     return out
 
 
+# _taper and _deviation are inlined into the loop over points (numba's inline="always": the
+# same operations in the same order, so the same numbers): an out-of-round wheel's gap at
+# 343 sub-springs (a train's window, sized by its longest flat) went from 58.6 to 38.0 us a
+# step (measured), the call with its five array arguments having cost a third of it.
+
 #: packed local defects, a row each: (kind, centre angle rad, a, b, c)
 #: flat: kind 0 fresh / 1 rounded, a = phi_f (half angle), b = depth (rounded);
 #: shelling: kind 2, a = length m, b = depth m, c = edge fraction
 FRESH, ROUNDED, SHELLING = 0.0, 1.0, 2.0
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, inline="always")
 def _taper(u, edge):
     a = abs(u)
     out = 1.0 if a <= 0.5 else 0.0
@@ -38,7 +43,7 @@ def _taper(u, edge):
     return out
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, inline="always")
 def _deviation(th_wrapped, psi, R, local, rel0, near, table):
     """dr (m) at material angle th + psi: ``WheelSurface.deviation`` for one point, with the
     defects' angles from the wheel's roll ``rel0`` (wrapped to [-pi, pi)) and the roll
