@@ -1,7 +1,16 @@
 """``rail-dyn bench`` runs every path on a case and writes its table (no timing asserted:
 the numbers are measurements on a shared machine, see docs/performance.md)."""
 
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
 from rail_dyn.service.bench import PATHS, markdown, run_bench
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_bench_reports_every_path_with_ratios():
@@ -33,3 +42,20 @@ def test_campaign_scaling_grids_keep_the_mix_and_bad_counts_are_refused(capsys):
         assert abs(lengths * speeds / n - 1) < 0.1 and 1.0 <= lengths / speeds <= 1.6
     assert main(["bench", "--campaign-scaling", "10,x"]) == 2
     assert "--campaign-scaling: got '10,x'" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_train_bench_gives_a_car_in_yardsticks_of_the_same_run(tmp_path):
+    """`rail-dyn bench --train 1`: the yardstick (one truck's passage to a bag) is run in the
+    same process, and the car's cost is given in it as well as in seconds."""
+    md = tmp_path / "train.md"
+    p = subprocess.run([sys.executable, "-m", "rail_dyn", "bench", "--train", "1",
+                        "--markdown", str(md)], capture_output=True, text=True, cwd=ROOT,
+                       timeout=600)
+    assert p.returncode == 0, p.stderr
+    base = float(re.search(r"yardstick: .* CPU ([0-9.]+) s", p.stdout).group(1))
+    per_car, ratio = map(float, re.search(r"([0-9.]+) s/car = +([0-9.]+) yardsticks",
+                                          p.stdout).groups())
+    assert base > 0 and ratio == pytest.approx(per_car / base, rel=0.02)
+    row = [ln for ln in md.read_text().splitlines() if ln.startswith("| 1 | 8 | 2 |")]
+    assert len(row) == 1 and f"| {ratio:.2f} |" in row[0], md.read_text()

@@ -33,6 +33,24 @@ def _scenario(cars: int, out: Path):
     return replace(base, distance_m=need.travel(need.steps) + 1.0)
 
 
+def _baseline_s(tmp: Path) -> float:
+    """CPU seconds of the yardstick run in the same process: one truck's passage of
+    ``wayside_wheel_flat`` (6.6 m at 100 km/h, 4 wheels) into a bag, as ``rail-dyn run``
+    does it. The machine's speed varies by a quarter from session to session (the same code's
+    10-car train: 45.3 s one day, 58.2 s another), so the cost per car is also given in
+    these passages, a figure that compares across machines and days."""
+    from msg_adapters.bag import BagWriter
+
+    from ..model.scenario import load_scenario
+    from .sim_service import SimulatorService
+    svc = SimulatorService(load_scenario("wayside_wheel_flat"), wall_clock_diagnostics=False)
+    svc.run([BagWriter(tmp / "warm")])  # compiled kernels and the modal basis: loaded once
+    c0 = time.process_time()
+    svc = SimulatorService(load_scenario("wayside_wheel_flat"), wall_clock_diagnostics=False)
+    svc.run([BagWriter(tmp / "baseline")])
+    return time.process_time() - c0
+
+
 def run_train_bench(cars_list=(10, 30, 100), say=print) -> list[dict]:
     from msg_adapters.bag import BagWriter
 
@@ -40,6 +58,8 @@ def run_train_bench(cars_list=(10, 30, 100), say=print) -> list[dict]:
     rows = []
     with tempfile.TemporaryDirectory(prefix="rail_dyn_bench_train_") as tmp:
         tmp = Path(tmp)
+        base = _baseline_s(tmp)
+        say(f"  yardstick: one truck's wayside_wheel_flat passage to a bag, CPU {base:.2f} s")
         for cars in cars_list:
             sc = _scenario(cars, tmp)
             c0, w0 = time.process_time(), time.perf_counter()
@@ -51,11 +71,13 @@ def run_train_bench(cars_list=(10, 30, 100), say=print) -> list[dict]:
             row = {"cars": cars, "wheels": 8 * cars, "groups": len(svc.passage.groups),
                    "steps": sum(svc.passage.counts), "messages": summ.messages,
                    "cpu_s": cpu, "wall_s": wall, "cpu_per_car_s": cpu / cars,
-                   "bag_mb": size / 2**20}
+                   "bag_mb": size / 2**20, "baseline_cpu_s": base,
+                   "car_in_baselines": cpu / cars / base}
             rows.append(row)
             say(f"  {cars:4d} cars {row['groups']:4d} groups {row['steps']:>11,} steps "
                 f"{summ.messages:>11,} messages  CPU {cpu:7.1f} s  wall {wall:7.1f} s  "
-                f"{cpu / cars:5.2f} s/car  bag {row['bag_mb']:6.0f} MB")
+                f"{cpu / cars:5.2f} s/car = {cpu / cars / base:5.2f} yardsticks  "
+                f"bag {row['bag_mb']:6.0f} MB")
             for p in (tmp / f"bag_{cars}").iterdir():
                 p.unlink()
     return rows
@@ -64,10 +86,14 @@ def run_train_bench(cars_list=(10, 30, 100), say=print) -> list[dict]:
 def markdown_train(rows: list[dict], pinned: str) -> str:
     lines = [f"Train benchmark: unit trains of loaded 286k cars past the wayside site at 100 "
              f"km/h to a bag, 10 kHz outputs, {pinned}; CPU time.", "",
-             "| cars | wheels | groups | steps | messages | CPU s | s/car | bag MB |",
-             "|---:|---:|---:|---:|---:|---:|---:|---:|"]
+             f"A car's cost is also given in yardsticks: CPU time of one truck's "
+             f"wayside_wheel_flat passage to a bag in the same run "
+             f"({rows[0]['baseline_cpu_s']:.2f} s here)." if rows else "", "",
+             "| cars | wheels | groups | steps | messages | CPU s | s/car | car / yardstick "
+             "| bag MB |",
+             "|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
         lines.append(f"| {r['cars']} | {r['wheels']} | {r['groups']} | {r['steps']:,} | "
                      f"{r['messages']:,} | {r['cpu_s']:.1f} | {r['cpu_per_car_s']:.2f} | "
-                     f"{r['bag_mb']:.0f} |")
+                     f"{r['car_in_baselines']:.2f} | {r['bag_mb']:.0f} |")
     return "\n".join(lines) + "\n"
