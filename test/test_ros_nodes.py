@@ -477,3 +477,36 @@ def test_the_rclpy_simulator_runs_a_train_as_rail_dyn_run_does(tmp_path):
     offline = sorted(f"{p['wheel']} {p['side']}: {p['level']}, peak {p['peak_kn']:.1f} kN, "
                      f"ratio {p['impact_ratio']:.2f}, wheel {p['key']}" for p in rows)
     assert live == offline, det_lines.text()
+
+
+def test_the_rclpy_simulator_with_instruments_records_what_rail_dyn_run_does(tmp_path):
+    """Issue 14's instruments on the rclpy node: it measures through the same service as
+    `rail-dyn run`, so its bag carries the same measured wayside and clean truth messages,
+    byte for byte (seeded noise and calibration), and they differ from the clean run's."""
+    sc = tmp_path / "sc.yaml"
+    sc.write_text("extends: wayside_wheel_flat\ndistance_m: 3.0\ninstruments:\n"
+                  "  enabled: true\n  seed: 7\n")
+    node_bag = tmp_path / "node"
+    sim = simulator("/rail_dyn", f"scenario:={sc}", f"record_bag:={node_bag}",
+                    "match_wait_s:=0.0")
+    lines = Lines(sim)
+    _finish(sim, timeout=300)
+    assert sim.returncode == 0, lines.text()
+    bags = {"node": node_bag}
+    for name, extra in (("cli", []), ("clean", ["--set", "instruments.enabled=false"])):
+        bags[name] = tmp_path / name
+        run = subprocess.run(PY + ["rail_dyn", "run", str(sc), *extra, "--out",
+                                   str(bags[name])],
+                             capture_output=True, text=True, env=_env(), cwd=ROOT, timeout=300)
+        assert run.returncode == 0, run.stderr
+
+    def payloads(bag):
+        out = {}
+        for m in read_bag(bag):
+            if m.topic.startswith("/rail_dyn/") and "diagnostics" not in m.topic:
+                out.setdefault(m.topic, []).append(m.data)
+        return out
+    node, cli, clean = (payloads(bags[k]) for k in ("node", "cli", "clean"))
+    assert sorted(node) == sorted(cli) and "/rail_dyn/wayside/cribs" in node
+    assert all(node[t] == cli[t] for t in node)
+    assert node["/rail_dyn/wayside/cribs"][:50] != clean["/rail_dyn/wayside/cribs"][:50]
