@@ -116,6 +116,16 @@ def logged_passages(lines):
     return sorted(line.split("]: ", 1)[1] for _, line in lines.lines if "]: axle_" in line)
 
 
+def _payloads(bag) -> dict:
+    """Each topic's serialized messages in a bag, the wayside ones and the truth; not
+    /diagnostics, which carries wall-clock values live, nor /clock."""
+    out: dict = {}
+    for m in read_bag(bag):
+        if m.topic.startswith("/rail_dyn/") and "diagnostics" not in m.topic:
+            out.setdefault(m.topic, []).append(m.data)
+    return out
+
+
 def _finish(p, timeout=120):
     try:
         p.wait(timeout=timeout)
@@ -458,13 +468,7 @@ def test_the_rclpy_simulator_runs_a_train_as_rail_dyn_run_does(tmp_path):
                          capture_output=True, text=True, env=_env(), cwd=ROOT, timeout=300)
     assert run.returncode == 0, run.stderr
 
-    def payloads(bag):
-        out = {}
-        for m in read_bag(bag):
-            if "/wayside/" in m.topic:  # (/diagnostics carries wall-clock values live)
-                out.setdefault(m.topic, []).append(m.data)
-        return out
-    a, b = payloads(node_bag), payloads(cli_bag)
+    a, b = _payloads(node_bag), _payloads(cli_bag)
     assert sorted(a) == sorted(b) and "/rail_dyn/wayside/truth/wheels" in a
     assert all(a[t] == b[t] for t in a)
     det = subprocess.run(PY + ["rail_dyn", "detect", str(node_bag), "--json"],
@@ -500,13 +504,7 @@ def test_the_rclpy_simulator_with_instruments_records_what_rail_dyn_run_does(tmp
                              capture_output=True, text=True, env=_env(), cwd=ROOT, timeout=300)
         assert run.returncode == 0, run.stderr
 
-    def payloads(bag):
-        out = {}
-        for m in read_bag(bag):
-            if m.topic.startswith("/rail_dyn/") and "diagnostics" not in m.topic:
-                out.setdefault(m.topic, []).append(m.data)
-        return out
-    node, cli, clean = (payloads(bags[k]) for k in ("node", "cli", "clean"))
+    node, cli, clean = (_payloads(bags[k]) for k in ("node", "cli", "clean"))
     assert sorted(node) == sorted(cli) and "/rail_dyn/wayside/cribs" in node
     assert all(node[t] == cli[t] for t in node)
     assert node["/rail_dyn/wayside/cribs"][:50] != clean["/rail_dyn/wayside/cribs"][:50]

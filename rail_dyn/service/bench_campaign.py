@@ -42,22 +42,30 @@ def run_campaign_bench(n: int, workers: int = 2, say=print) -> dict:
     return out
 
 
-def scaling_grid(n: int) -> tuple[int, int]:
-    """(flat lengths, speeds) of a flat_speed_sweep grid of about ``n`` cases over the same
-    ranges (so that the mix of run lengths, which grow as 1/speed, is the same at every n)."""
-    speeds = max(2, round((n * 8 / 10) ** 0.5))
+def _builtin_sweep() -> dict:
+    from ..model.yaml_input import load_yaml_file
+    from .campaign import CAMPAIGN_DIR
+    return load_yaml_file(CAMPAIGN_DIR / "flat_speed_sweep.yaml")
+
+
+def scaling_grid(n: int, aspect: float = 8 / 10) -> tuple[int, int]:
+    """(flat lengths, speeds) of a grid of about ``n`` cases with the built-in's aspect
+    (speeds / lengths), so that the mix of run lengths (they grow as 1/speed) is the same at
+    every n."""
+    speeds = max(2, round((n * aspect) ** 0.5))
     return max(1, round(n / speeds)), speeds
 
 
 def sweep_spec(n: int):
-    """flat_speed_sweep's spec on a grid of about ``n`` cases (:func:`scaling_grid`)."""
+    """flat_speed_sweep (its ranges, base and detector, from the built-in's file) on a grid of
+    about ``n`` cases (:func:`scaling_grid`)."""
     from .campaign import spec_from_mapping
-    lengths, speeds = scaling_grid(n)
-    return spec_from_mapping({
-        "base": "wayside_wheel_flat", "detector": "crib",
-        "axes": {"defects.0.length_m": {"range": [0.01, 0.1], "num": lengths},
-                 "speed_kmh": {"range": [20.0, 160.0], "num": speeds}}},
-        name=f"flat_speed_sweep_{n}")
+    data = _builtin_sweep()
+    axes = data["axes"]
+    lk, vk = "defects.0.length_m", "speed_kmh"
+    lengths, speeds = scaling_grid(n, axes[vk]["num"] / axes[lk]["num"])
+    data["axes"] = {lk: dict(axes[lk], num=lengths), vk: dict(axes[vk], num=speeds)}
+    return spec_from_mapping(data, name=f"flat_speed_sweep_{n}")
 
 
 def run_scaling_bench(ns, workers: int = 2, say=print) -> list[dict]:
