@@ -121,7 +121,7 @@ def test_the_flat_wheel_of_a_coupled_truck_matches_the_single_truck_run():
             crib.append(x["sensor.crib_3_left.force"])
         else:
             truths.update({w.key: w for w in x[1]})
-    assert len(truths) == 16 and n_samples == p.steps // 18 - p.starts[0] // 18 + 1
+    assert len(truths) == 16 and n_samples == p.steps // 18 - p.first_step // 18 + 1
     crib = np.concatenate(crib)
     # every axle shows in the crib (load > half a static wheel load, 4 axles a car)
     loaded = crib > 0.5 * truths["1/1/left"].nominal_n

@@ -317,6 +317,16 @@ class IntegratorParams:
                         source="assumption: an implementation choice, not physics; compiled "
                                "reproduces the reference to round-off, modal with all modes "
                                "too, truncated within the stated tolerances (tests)")
+    start_state: str = param(
+        "auto", choices=("auto", "static", "rolling"),
+        doc="the state stepping starts from: 'static' the static equilibrium at rest (the "
+            "paper's); 'rolling' that equilibrium moving at the speed V (velocities V d/dx "
+            "and accelerations V^2 d2/dx2 of the static state along the travel): a start "
+            "without the jolt of wheels and rails set moving at once; 'auto' rolling for a "
+            "train's groups of trucks (they start a metre from the site: passage_plan.LEAD_M), "
+            "static for one truck",
+        source="assumption: the paper starts from rest far from where it reads the forces; "
+               "the rolling start measured in docs/trains.md")
     modal_cutoff_hz: Optional[float] = param(
         None, gt=0, unit="Hz", doc="modal kernel: keep the track's undamped modes up to this "
         "frequency and replace the rest by their static response (residual flexibility); "

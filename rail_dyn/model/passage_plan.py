@@ -28,13 +28,15 @@ __all__ = ["Group", "PassagePlan", "plan_train", "site_extent", "measuring_zone"
 
 #: facing axles closer than this share a window (coupled cars: ~2 m; one car's trucks ~10 m)
 GROUP_GAP_M = 6.0
-#: a group starts with its leading axle this far before the site and ends with its trailing
-#: axle this far beyond it. The cribs read nothing of a wheel outside them; a rail-seat load
-#: cell reads the static basin's uplift, -3.4 % of its peak 2.7 m from a wheel and -0.9 % at
-#: 3.9 m (measured on the paper's track), so its summed reading steps by 1-2 % of its peak
-#: where a group starts or ends (docs/trains.md)
-LEAD_M = 3.0
-TAIL_M = 3.0
+#: a group is simulated from its leading axle this far before the site (its first sensor)
+#: until its trailing axle is this far beyond it (its last). Outside that stretch the
+#: sensors read its wheels quasi-statically (``stepping/site_statics.py``: a load cell reads
+#: 12-14 % of its peak from a wheel 1 m beyond the site), and it starts rolling
+#: (``integrator.start_state``), so neither its start nor its end steps the readings: 1 m
+#: keeps them within 0.8 % of one long fixed track's (smooth wheels; 3 m without the
+#: quasi-static reading: 2 %), 0.5 m doubles that (docs/trains.md)
+LEAD_M = 1.0
+TAIL_M = 1.0
 
 
 def wheel_key(car: int, axle: int, side: str) -> str:
@@ -57,6 +59,16 @@ class Group:
     def span_m(self) -> float:
         last = self.trucks[-1]
         return -self.placements[-1].offset_m + last.vehicle.truck_wheelbase_m
+
+    def wheel_offsets_m(self):
+        """Each model wheel's chainage relative to the group's leading axle (m, <= 0)."""
+        return [x for p in self.placements
+                for x in (p.offset_m, p.offset_m, p.offset_m - p.vehicle.truck_wheelbase_m,
+                          p.offset_m - p.vehicle.truck_wheelbase_m)]
+
+    def wheel_loads_n(self):
+        """Each model wheel's static load (N)."""
+        return [p.vehicle.static_wheel_load() for p in self.placements for _ in range(4)]
 
 
 def _lead_axle(t: TruckSpec) -> float:

@@ -31,7 +31,10 @@ class StaticState:
 
 
 def solve_static(system: CoupledSystem, travel: float = 0.0, j0: int | None = None,
-                 tol: float = 1e-9, max_iter: int = 50) -> StaticState:
+                 tol: float = 1e-9, max_iter: int = 50,
+                 guess: StaticState | None = None) -> StaticState:
+    """The static state after ``travel`` in the window at ``j0``; Newton's method from
+    ``guess`` (a nearby state: fewer iterations) or from the vehicle on rigid springs."""
     j0 = system.j0_start if j0 is None else j0
     nt = system.layout.n_dof
     veh = system.vehicle
@@ -41,8 +44,11 @@ def solve_static(system: CoupledSystem, travel: float = 0.0, j0: int | None = No
     P0 = system.static_load
     k_lin = 1.5 * system.static_loads / system.contact.static_overlap  # per wheel
     # start: vehicle on rigid springs k_lin, track at rest -> every wheel overlaps
-    u_v = np.linalg.solve(veh.K + (G.T * k_lin) @ G, veh.gravity)
-    u_t = np.zeros(nt)
+    if guess is None:
+        u_v = np.linalg.solve(veh.K + (G.T * k_lin) @ G, veh.gravity)
+        u_t = np.zeros(nt)
+    else:
+        u_v, u_t = guess.u_vehicle.copy(), guess.u_track.copy()
     k_s = np.broadcast_to(system.contact.k_spring, (G.shape[0],))
     for it in range(1, max_iter + 1):
         cs = system.contact_at(travel, u_v, u_t, j0)

@@ -92,7 +92,7 @@ class TrainService:
         x_axle0 = first_axle.centre_m + first_axle.vehicle.truck_wheelbase_m / 2
 
         def stamp(travel):
-            return max(p.starts[0], int(round(travel / v / sc.dt))) * self.dt_ns
+            return max(p.first_step, int(round(travel / v / sc.dt))) * self.dt_ns
 
         out = []
         x_site0, x_site1 = p.site
@@ -236,7 +236,7 @@ class TrainService:
         ai = 0
         count = 0
         k = 0
-        last_ns = self.passage.starts[0] * self.dt_ns
+        last_ns = self.passage.first_step * self.dt_ns
         stopped = False
         self._t0 = t0 = time.monotonic()
 

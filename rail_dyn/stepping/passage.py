@@ -24,6 +24,7 @@ order (:meth:`Passage.stream`).
 from __future__ import annotations
 
 from dataclasses import dataclass, fields, replace
+from functools import cached_property
 from typing import Callable, Iterator, Optional
 
 import numpy as np
@@ -33,6 +34,7 @@ from ..model.defects import WHEEL_DEFECTS
 from ..model.passage_plan import Group, PassagePlan, plan_train, wheel_key
 from ..model.scenario import Scenario
 from .simulation import Simulation
+from .site_statics import SiteInfluence
 
 __all__ = ["Passage", "WheelTruth", "plan_passage"]
 
@@ -64,6 +66,38 @@ class WheelTruth:
 class Passage(PassagePlan):
     """A planned passage (:class:`~rail_dyn.model.passage_plan.PassagePlan`) and its stepping:
     each group a :class:`~rail_dyn.Simulation`, the site's samples in time order."""
+
+    @property
+    def first_step(self) -> int:
+        """The site's first sample: the run's start. Groups read quasi-statically until
+        they are simulated (:meth:`quasi_static`)."""
+        return 0
+
+    @cached_property
+    def influence(self) -> SiteInfluence:
+        """The site's sensors' influence lines (``site_statics.py``)."""
+        return SiteInfluence.of(self.scenario)
+
+    def quasi_static(self, steps: np.ndarray, keys: Optional[set] = None) -> dict:
+        """The sensors' reading at global output ``steps`` of every group's wheels outside
+        its simulated stretch (its static loads on the track at rest; the stretch's own
+        samples are its simulation's): ``sensor.*`` fields as in :meth:`stream`."""
+        si = self.influence
+        lo, hi = si.x0, si.x0 + si.dx * (si.lines.shape[1] - 1)
+        step_m = self.scenario.speed * self.dt
+        total = np.zeros((steps.size, si.lines.shape[2]))
+        for g in self.groups:
+            offs = np.asarray(g.wheel_offsets_m())
+            x_lead = self.scenario.vehicle_start_m + g.lead_m + step_m * steps
+            k0, n = self.starts[g.index], self.counts[g.index]
+            sel = (((steps <= k0) | (steps > k0 + n)) & (x_lead >= lo)
+                   & (x_lead + offs.min() <= hi))
+            if not sel.any():
+                continue
+            rails = np.tile([0, 1], offs.size // 2)
+            total[sel] += si.readings(x_lead[sel, None] + offs[None, :], rails,
+                                      np.asarray(g.wheel_loads_n()))
+        return {k: v for k, v in si.split(total).items() if keys is None or k in keys}
 
     def group_start_m(self, g: Group) -> float:
         """Chainage of the group's leading axle at its start."""
@@ -154,7 +188,7 @@ class Passage(PassagePlan):
         rest) and ``truth``: (group, sample indices into the block, contact forces (k, w))
         for each group simulated there; and ("group", (Group, [WheelTruth])) once a group has
         passed the site, after the samples up to its end."""
-        buf = _SiteBuffer(self.starts[0], self.every)
+        buf = _SiteBuffer(self.first_step, self.every)
         total = sum(self.counts)
         done = 0
         for gi, g in enumerate(self.groups):
@@ -170,6 +204,8 @@ class Passage(PassagePlan):
                          else self.steps + self.every)
                 out = buf.take(limit, self.dt)
                 if out is not None:
+                    for k, v in self.quasi_static(out["step"], keys).items():
+                        out[k] = out[k] + v if k in out else v
                     yield "samples", out
                 yield "group", (g, truths)
 

@@ -151,7 +151,13 @@ def window_channels(sim, groups=GROUPS) -> Channels:
     """The track outputs of ``Simulation.sample`` that do not move with the wheels, at the
     window position ``sim.j0``: every unit's sleeper outputs ('sleepers', where the scenario
     records them) and the sensors ('sensors'), with the same operators as ``sample``."""
-    sysm, sc = sim.system, sim.scenario
+    return track_channels(sim.system, sim.j0, groups)
+
+
+def track_channels(sysm, j0: int, groups=GROUPS) -> Channels:
+    """``window_channels`` of a ``CoupledSystem`` whose first unit is sleeper ``j0`` (a window,
+    or a long fixed track: ``stepping/site_statics.py``)."""
+    sc = sysm.scenario
     n_u = sysm.n_units
     B = _Builder(sysm.layout.n_dof)
     if "sleepers" in groups and sc.output.sleepers:
@@ -174,7 +180,7 @@ def window_channels(sim, groups=GROUPS) -> Channels:
         rail = 0 if s.rail == "left" else 1
         pre = f"sensor.{s.name}."
         if s.kind == "rail":
-            p = sysm.rail_point(s.chainage_m, rail, sim.j0)
+            p = sysm.rail_point(s.chainage_m, rail, j0)
             if p is None:
                 B.missing += [(pre + "displacement", ()), (pre + "acceleration", ())]
                 continue
@@ -182,8 +188,8 @@ def window_channels(sim, groups=GROUPS) -> Channels:
             B.add(pre + "displacement", (), u=row)
             B.add(pre + "acceleration", (), a=row)
         elif s.kind == "crib":
-            op = sysm.crib_operator(s.sleeper_index, rail, sim.j0)
-            pt = sysm.rail_point((s.sleeper_index + 0.5) * sysm.spacing, rail, sim.j0)
+            op = sysm.crib_operator(s.sleeper_index, rail, j0)
+            pt = sysm.rail_point((s.sleeper_index + 0.5) * sysm.spacing, rail, j0)
             if op is None or pt is None:
                 B.missing += [(pre + "force", ()), (pre + "acceleration", ())]
                 continue
@@ -191,12 +197,12 @@ def window_channels(sim, groups=GROUPS) -> Channels:
                   a=np.atleast_2d(op[2]))
             B.add(pre + "acceleration", (), a=B.point(*pt))
         elif s.kind == "sleeper":
-            k = s.sleeper_index - sim.j0
+            k = s.sleeper_index - j0
             if not 0 <= k < n_u:
                 B.missing += [(pre + q, (2,)) for q in ("displacement", "velocity", "force")]
                 continue
             seat = B.unit(sysm.seat_w_dofs[k])
-            pk, pc = sim._pad_rows(k)
+            pk, pc = sysm.pad_K[2 * k:2 * k + 2], sysm.pad_C[2 * k:2 * k + 2]
             B.add(pre + "displacement", (2,), u=seat)
             B.add(pre + "velocity", (2,), v=seat)
             B.add(pre + "force", (2,), u=pk, v=pc)

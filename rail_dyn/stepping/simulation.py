@@ -36,6 +36,10 @@ DIVERGED_FORCE_RATIO = 20.0
 #: 'auto' uses the modal kernel for endless windows up to this size (40 sleepers): its dense
 #: O(n^3) set-up (1.3 s at 20 sleepers, ~10 s at 40 here) is then repaid within a few metres
 AUTO_MODAL_MAX_DOF = 2000
+#: half the spread of the static states whose differences give the rolling start's
+#: velocities and accelerations (m): the static solve's residual (1e-6 of the load) is
+#: ~1e-9 m, 1e-5 m/s^2 in V^2 d2u/ds2 at this spread; the basin's shape varies over a metre
+ROLL_DS_M = 0.01
 
 
 class Simulation:
@@ -71,6 +75,9 @@ class Simulation:
         self.uv = self.static.u_vehicle.copy()
         self.vv = np.zeros(self.uv.size)
         self.av = np.zeros(self.uv.size)
+        if sc.integrator.start_state == "rolling" or (sc.integrator.start_state == "auto"
+                                                      and sc.train is not None):
+            self._roll_start()
         ud = self._unit = sysm.layout.unit_dofs  # a unit's DOFs: one cut shifts by them
         self._merge_u = (self.static.u_track[-ud:].copy()
                          if sc.track.merge_state == "static" else np.zeros(ud))
@@ -98,6 +105,19 @@ class Simulation:
             self._last_force = np.zeros(sysm.n_wheels)
             self._last_overlap = np.zeros(sysm.n_wheels)
         self.stepper = make_stepper(self, self.kernel)
+
+    def _roll_start(self) -> None:
+        """The static state moving at V (``integrator.start_state`` 'rolling'): steady rolling
+        over the track is the static state convected, u(t) = u_s(V t), so u' = V du_s/ds and
+        u'' = V^2 d2u_s/ds2, taken by central differences of the static states
+        ``ROLL_DS_M`` either side of the start."""
+        ds, V = ROLL_DS_M, self.scenario.speed
+        back = solve_static(self.system, -ds, guess=self.static)
+        ahead = solve_static(self.system, ds, guess=self.static)
+        for x, name in ((lambda s: s.u_track, ""), (lambda s: s.u_vehicle, "v")):
+            b, c, f = x(back), x(self.static), x(ahead)
+            setattr(self, "v" + name, V * (f - b) / (2 * ds))
+            setattr(self, "a" + name, V * V * (f - 2 * c + b) / ds ** 2)
 
     @property
     def _md(self):
