@@ -55,20 +55,38 @@ def solve_static(system: CoupledSystem, travel: float = 0.0, j0: int | None = No
         r_t = Kt @ u_t - cs.rail_load(nt)
         r_v = veh.K @ u_v - veh.gravity + G.T @ cs.force
         res = np.concatenate([r_t, r_v])
-        # Jacobian: the sub-springs in contact couple wheel point and rail DOFs
+        # Jacobian: the sub-springs in contact couple wheel point and rail DOFs, k g g^T with
+        # g = [-alpha at the rail DOFs, G_i]; summed block by block (track-track a sub-spring,
+        # the vehicle's rows once a wheel: they are the same for all its sub-springs)
         rows, cols, vals = [], [], []
         for i in range(G.shape[0]):
             act = cs.active[i]
-            if not act.any():
+            m = int(np.count_nonzero(act))
+            gv = np.flatnonzero(G[i])
+            if not m:
+                # a wheel off the rail leaves its wheelset's DOFs without stiffness (a singular
+                # step: an out-of-round wheel lifted in the start's guess); the linearised
+                # Hertz spring of the guess on its vehicle rows makes the step pull it down
+                # (a modified Newton step; at convergence every wheel is in contact)
+                rows.append(np.repeat(nt + gv, gv.size))
+                cols.append(np.tile(nt + gv, gv.size))
+                vals.append((k_lin[i] * np.outer(G[i, gv], G[i, gv])).ravel())
                 continue
             dofs, al = cs.point_view(i, act)  # (m, 8) each
-            # vector over [track dofs..., vehicle dofs]: g = [-alpha at dofs, G_i]
-            gi = np.concatenate([-al, np.broadcast_to(G[i], (al.shape[0], nv))], 1)
-            idx = np.concatenate([dofs, np.broadcast_to(nt + np.arange(nv), (al.shape[0], nv))],
-                                 1)
-            rows.append(np.repeat(idx, 8 + nv, axis=1).ravel())
-            cols.append(np.tile(idx, (1, 8 + nv)).ravel())
-            vals.append((k_s[i] * gi[:, :, None] * gi[:, None, :]).ravel())
+            k = k_s[i]
+            rows.append(np.repeat(dofs, 8, axis=1).ravel())
+            cols.append(np.tile(dofs, (1, 8)).ravel())
+            vals.append((k * al[:, :, None] * al[:, None, :]).ravel())
+            t = np.bincount(dofs.ravel(), weights=al.ravel(), minlength=nt)
+            td = np.flatnonzero(t)
+            tv = (-k * np.outer(t[td], G[i, gv])).ravel()
+            r, c = np.repeat(td, gv.size), np.tile(nt + gv, td.size)
+            rows += [r, c]
+            cols += [c, r]
+            vals += [tv, tv]
+            rows.append(np.repeat(nt + gv, gv.size))
+            cols.append(np.tile(nt + gv, gv.size))
+            vals.append((k * m * np.outer(G[i, gv], G[i, gv])).ravel())
         J = sp.bmat([[Kt, None], [None, sp.csr_matrix(veh.K)]]).tocsr()
         if rows:
             J = J + sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows),

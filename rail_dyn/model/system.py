@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Optional, Sequence
 
 import numpy as np
@@ -34,6 +35,13 @@ class TruckPlacement:
     vehicle: VehicleParams
     offset_m: float = 0.0
     defects: tuple = ()
+
+
+@lru_cache(maxsize=8)
+def _assembled(track, n_units: int):
+    """``assemble``, once per track and window size: a train's groups share it (40 ms each
+    for a pair's 27 sleepers). The matrices are read, never written, by their users."""
+    return assemble(track, n_units)
 
 
 class CoupledSystem:
@@ -76,7 +84,10 @@ class CoupledSystem:
         self.half_window = half_window(
             sc.contact, [d for t in self.trucks for d in t.defects] + list(sc.defects))
         self._check_contact_span(sc)  # before the assembly
-        self.track = assemble(tr, self.n_units)
+        try:
+            self.track = _assembled(tr, self.n_units)
+        except TypeError:  # an unhashable parameter (a list given in code): no sharing
+            self.track = assemble(tr, self.n_units)
         self.layout = self.track.layout
         self.h = self.track.element_length
         lay = self.layout
