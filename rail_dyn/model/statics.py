@@ -40,7 +40,6 @@ def solve_static(system: CoupledSystem, travel: float = 0.0, j0: int | None = No
     veh = system.vehicle
     Kt = system.track.K
     G = veh.contact  # (w, 10 k)
-    nv = G.shape[1]
     P0 = system.static_load
     k_lin = 1.5 * system.static_loads / system.contact.static_overlap  # per wheel
     # start: vehicle on rigid springs k_lin, track at rest -> every wheel overlaps

@@ -78,15 +78,17 @@ class Passage(PassagePlan):
         """The site's sensors' influence lines (``site_statics.py``)."""
         return SiteInfluence.of(self.scenario)
 
-    def quasi_static(self, steps: np.ndarray, keys: Optional[set] = None) -> dict:
-        """The sensors' reading at global output ``steps`` of every group's wheels outside
-        its simulated stretch (its static loads on the track at rest; the stretch's own
-        samples are its simulation's): ``sensor.*`` fields as in :meth:`stream`."""
+    def quasi_static(self, steps: np.ndarray, keys: Optional[set] = None,
+                     groups: Optional[list] = None) -> dict:
+        """The sensors' reading at global output ``steps`` of every group's (or ``groups``')
+        wheels outside its simulated stretch (its static loads on the track at rest; the
+        stretch's own samples are its simulation's): ``sensor.*`` fields as in
+        :meth:`stream`."""
         si = self.influence
         lo, hi = si.x0, si.x0 + si.dx * (si.lines.shape[1] - 1)
         step_m = self.scenario.speed * self.dt
         total = np.zeros((steps.size, si.lines.shape[2]))
-        for g in self.groups:
+        for g in self.groups if groups is None else groups:
             offs = np.asarray(g.wheel_offsets_m())
             x_lead = self.scenario.vehicle_start_m + g.lead_m + step_m * steps
             k0, n = self.starts[g.index], self.counts[g.index]

@@ -106,12 +106,17 @@ class Channels:
 
     def split(self, values: np.ndarray) -> dict:
         """Channel values (S, C) -> {field: (S,) + shape}."""
-        out = {}
-        S = values.shape[0]
-        for name, shape, c0 in self.fields:
-            k = int(np.prod(shape, dtype=np.int64))
-            out[name] = values[:, c0:c0 + k].reshape((S,) + shape)
-        return out
+        return split_fields(self.fields, values)
+
+
+def split_fields(fields: list, values: np.ndarray) -> dict:
+    """Channel values (S, C) -> {field: (S,) + shape} for ``Channels.fields``."""
+    out = {}
+    S = values.shape[0]
+    for name, shape, c0 in fields:
+        k = int(np.prod(shape, dtype=np.int64))
+        out[name] = values[:, c0:c0 + k].reshape((S,) + tuple(shape))
+    return out
 
 
 class _Builder:

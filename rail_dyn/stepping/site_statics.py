@@ -35,9 +35,9 @@ import scipy.sparse.linalg as spla
 from ..model.elements.timoshenko_rail import alpha
 from ..model.passage_plan import site_extent
 from ..model.system import CoupledSystem
-from .recording import track_channels
+from .recording import split_fields, track_channels
 
-__all__ = ["SiteInfluence", "REACH_M", "DX_M"]
+__all__ = ["SiteInfluence", "long_track", "REACH_M", "DX_M"]
 
 #: the influence lines are tabulated this far beyond the site's first and last sensor and
 #: zero beyond: a load cell's reading of a wheel 8 m away is below 1e-5 of its peak
@@ -46,6 +46,18 @@ REACH_M = 8.0
 #: spacing of the tabulated influence lines (m): their curvature is that of a rail element's
 #: cubics, so linear interpolation is exact to ~1e-7 of the peak at 1 mm
 DX_M = 1e-3
+
+
+def long_track(scenario, reach_m: float = REACH_M) -> CoupledSystem:
+    """The scenario's track as one fixed track from ``reach_m`` before the site's first sensor
+    to ``reach_m`` beyond its last (plus its ``fixed_margin_sleepers``). Its vehicle is only
+    there because a CoupledSystem carries one: its wheels are not used."""
+    lo, hi = site_extent(scenario)
+    lo, hi = lo - reach_m, hi + reach_m
+    wb = scenario.vehicle.truck_wheelbase_m
+    return CoupledSystem(replace(scenario, track=replace(scenario.track, mode="fixed"),
+                                 defects=(), train=None, vehicle_start_m=lo + wb,
+                                 distance_m=hi - lo - wb))
 
 
 @dataclass
@@ -62,14 +74,9 @@ class SiteInfluence:
     def of(cls, scenario, reach_m: float = REACH_M, dx_m: float = DX_M) -> "SiteInfluence":
         """The scenario's sensors on a long fixed track of its own parameters, at its speed."""
         sc = scenario
+        sysm = long_track(sc, reach_m)
         lo, hi = site_extent(sc)
         lo, hi = lo - reach_m, hi + reach_m
-        wb = sc.vehicle.truck_wheelbase_m
-        # a fixed track covering [lo, hi] (plus its margin sleepers); the vehicle is only
-        # there because a CoupledSystem carries one: its wheels are not used
-        fixed = replace(sc, track=replace(sc.track, mode="fixed"), defects=(),
-                        vehicle_start_m=lo + wb, distance_m=hi - lo - wb)
-        sysm = CoupledSystem(fixed)
         j0 = sysm.j0_start
         ch = track_channels(sysm, j0, ("sensors",))
         if ch.missing:
@@ -114,8 +121,4 @@ class SiteInfluence:
 
     def split(self, values: np.ndarray) -> dict:
         """Channel values (S, C) -> {field: (S,) + shape}, as ``Channels.split``."""
-        out = {}
-        for name, shape, c0 in self.fields:
-            k = int(np.prod(shape, dtype=np.int64))
-            out[name] = values[:, c0:c0 + k].reshape((values.shape[0],) + tuple(shape))
-        return out
+        return split_fields(self.fields, values)
