@@ -41,7 +41,8 @@ def solve_static(system: CoupledSystem, travel: float = 0.0, j0: int | None = No
     Kt = system.track.K
     G = veh.contact  # (w, 10 k)
     P0 = system.static_load
-    k_lin = 1.5 * system.static_loads / system.contact.static_overlap  # per wheel
+    d_static = np.broadcast_to(system.contact.static_overlap, system.static_loads.shape)
+    k_lin = 1.5 * system.static_loads / d_static  # per wheel
     # start: vehicle on rigid springs k_lin, track at rest -> every wheel overlaps
     if guess is None:
         u_v = np.linalg.solve(veh.K + (G.T * k_lin) @ G, veh.gravity)
@@ -63,13 +64,17 @@ def solve_static(system: CoupledSystem, travel: float = 0.0, j0: int | None = No
             m = int(np.count_nonzero(act))
             gv = np.flatnonzero(G[i])
             if not m:
-                # a wheel off the rail leaves its wheelset's DOFs without stiffness (a singular
-                # step: an out-of-round wheel lifted in the start's guess); the linearised
-                # Hertz spring of the guess on its vehicle rows makes the step pull it down
-                # (a modified Newton step; at convergence every wheel is in contact)
+                # a wheel off the rail leaves its wheelset's DOFs without stiffness: the step
+                # is singular (an out-of-round wheel lifted in the start's guess, a wheel over
+                # a long flat). A secant spring on its vehicle rows, its static load over the
+                # gap at its centre plus the static overlap, makes the step bring it down to
+                # about its static overlap (a modified Newton step; at convergence every
+                # wheel is in contact and the Jacobian is the exact one)
+                gap = max(0.0, -float(cs.overlap_centre[i]))
+                k_sec = system.static_loads[i] / (gap + d_static[i])
                 rows.append(np.repeat(nt + gv, gv.size))
                 cols.append(np.tile(nt + gv, gv.size))
-                vals.append((k_lin[i] * np.outer(G[i, gv], G[i, gv])).ravel())
+                vals.append((k_sec * np.outer(G[i, gv], G[i, gv])).ravel())
                 continue
             dofs, al = cs.point_view(i, act)  # (m, 8) each
             k = k_s[i]
