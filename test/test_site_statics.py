@@ -92,6 +92,7 @@ def test_the_sum_does_not_step_where_a_group_starts_or_ends():
     site's last sensor), with the former 3 m stretches by 1-2 %."""
     sc = load_scenario("unit_train_100", {"vehicle_start_m": -3.0, "distance_m": 1e5})
     sc, p = _one_car(sc)
+    assert np.abs(p.simulation(p.groups[0]).v).max() > 0  # 'auto': a train's groups roll
     keys = {"sensor.sleeper_2.force", "sensor.sleeper_6.force"}
     steps, vals = [], {k: [] for k in keys}
     for kind, x in p.stream(keys=keys):

@@ -304,3 +304,27 @@ def test_groups_match_one_long_fixed_track_carrying_the_whole_train(with_flats):
     assert col == 24
     if with_flats:
         assert long.peak_force.max() > 2 * p0.max() and worst < 0.08  # the flats struck
+
+
+@needs_numba
+def test_a_rolling_start_has_no_start_up_jolt():
+    """``integrator.start_state: rolling`` (a train's groups, 1 m before the site) starts
+    from the static state moving at V. From rest the rail under the wheels rings at 136 m/s^2
+    over the first 0.3 m, 3.7x what the smooth passage gives it afterwards; rolling it stays
+    within the passage's own (measured 23 and 37 m/s^2, paper track at 100 km/h)."""
+    peaks = {}
+    for mode in ("static", "rolling"):
+        sc = load_scenario("paper_steady_state", {
+            "speed_kmh": 100.0, "distance_m": 0.6, "integrator.start_state": mode,
+            "output.sleepers": False})
+        r = Simulation(sc).run(every=1)
+        a = np.abs(r.rail_acceleration)
+        n = a.shape[0] // 2
+        peaks[mode] = (a[:n].max(), a[n:].max())
+    first, later = peaks["static"]
+    assert first > 2 * later, peaks
+    first, later = peaks["rolling"]
+    assert first < later, peaks
+    assert peaks["rolling"][1] == pytest.approx(peaks["static"][1], rel=0.05)
+    # 'auto' (the default): one truck starts at rest, as in the paper
+    assert not Simulation(load_scenario("wayside_wheel_flat")).v.any()

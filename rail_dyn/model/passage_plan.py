@@ -7,8 +7,9 @@ Trucks interact through the rails only where their axles are close: the facing t
 coupled cars (axles about 2 m apart) share a window, while the two trucks of one car (facing
 axles about 10 m apart, where the rail's static deflection under one wheel has decayed below
 1e-3 of its peak) do not. So the train is cut into groups of trucks whose facing axles are
-closer than ``group_gap_m``; each group starts from static equilibrium ``lead_m`` before the
-site and stops ``tail_m`` after its last axle has left it.
+closer than ``group_gap_m``; each group is simulated from ``lead_m`` before the site until
+``tail_m`` after its last axle has left it (and read quasi-statically outside that stretch:
+``stepping/site_statics.py``).
 """
 
 from __future__ import annotations
@@ -196,7 +197,7 @@ def plan_train(scenario, train: Train, every: int, *, gap_m: float = GROUP_GAP_M
         raise ScenarioError(
             f"vehicle_start_m: got {sc.vehicle_start_m:g}; allowed: <= "
             f"{site[0] - lead_m:g} m (the train's leading axle {lead_m:g} m before the site at "
-            f"{site[0]:g} m: each group starts from static equilibrium before it)")
+            f"{site[0]:g} m: each group starts from its static equilibrium before it)")
     half = half_window(sc.contact, [d for t in train.trucks() for d in t.defects])
     if half >= sc.track.sleeper.spacing_m:
         raise ScenarioError(f"defects: the train's longest wheel defect needs a contact "

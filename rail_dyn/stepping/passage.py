@@ -6,15 +6,18 @@ axles about 10 m apart, where the rail's static deflection under one wheel has d
 1e-3 of its peak) do not. So the train is cut into groups of trucks whose facing axles are
 closer than ``group_gap_m``; each group is its own :class:`~rail_dyn.Simulation` (one endless
 window that follows it, its trucks block-diagonal, ``system.TruckPlacement``), started from
-static equilibrium ``lead_m`` before the site and stopped ``tail_m`` after its last axle has left
-it. The track is linear, so what the wayside sensors read is the sum of the groups' readings
-(a sensor outside a group's window reads nothing of it). Cost grows with the number of
-groups, i.e. linearly with the cars; memory holds about two groups' samples at a time.
+its static equilibrium rolling at the train's speed ``lead_m`` before the site and stopped
+``tail_m`` after its last axle has left it. The track is linear, so what the wayside sensors
+read is the sum of the groups' readings; outside its simulated stretch a group adds its
+quasi-static reading (``site_statics.py``: its static loads through the sensors' influence
+lines). Cost grows with the number of groups, i.e. linearly with the cars; memory holds
+about two groups' samples at a time.
 
-What a group leaves out: waves from the other groups (apart by at least ``group_gap_m``) and
-the track's state before its start (at rest: the previous group has passed ``tail_m`` beyond
-the site). ``check_group_windows`` in the validation measures both against one long fixed
-track carrying a whole 3-car train.
+What a group leaves out: waves from the other groups (apart by at least ``group_gap_m``),
+the track's dynamic state before its start and its own dynamics outside its stretch.
+``test_trains.test_groups_match_one_long_fixed_track_carrying_the_whole_train`` measures the
+first on the contact forces, ``test_site_statics`` the others on the site's readings, both
+against one long fixed track.
 
 This module knows nothing of ROS: it steps the plan of ``model/passage_plan.py`` (the groups,
 every check before any work; :func:`plan_passage`) and yields the site's samples in time
@@ -106,7 +109,8 @@ class Passage(PassagePlan):
         return self.scenario.vehicle_start_m + g.lead_m + self.travel(self.starts[g.index])
 
     def simulation(self, g: Group) -> Simulation:
-        """The group's simulation, set up at its start (static equilibrium)."""
+        """The group's simulation, set up at its start (static equilibrium, rolling:
+        ``integrator.start_state`` 'auto')."""
         sc = self.scenario
         k0 = self.starts[g.index]
         if sc.contact.half_window_m is None:  # one window for all groups: the train's
@@ -185,9 +189,9 @@ class Passage(PassagePlan):
     def stream(self, progress: Optional[Callable[[float], None]] = None,
                keys: Optional[set] = None) -> Iterator[tuple]:
         """The site's samples in time order. Yields ("samples", block): every output step
-        from the first group's start to the run's end, ``step``, ``t``, the sensors' readings
-        summed over the groups (``sensor.*``; zero where no group was simulated: the rail at
-        rest) and ``truth``: (group, sample indices into the block, contact forces (k, w))
+        from the run's start to its end, ``step``, ``t``, the sensors' readings summed over
+        the groups (``sensor.*``; a group not simulated at a step adds its quasi-static
+        reading) and ``truth``: (group, sample indices into the block, contact forces (k, w))
         for each group simulated there; and ("group", (Group, [WheelTruth])) once a group has
         passed the site, after the samples up to its end."""
         buf = _SiteBuffer(self.first_step, self.every)
