@@ -188,7 +188,8 @@ class TrainService:
                 idx, f = force[g]
                 sel = (idx >= i) & (idx < j)
                 eff.append(f[sel])
-                pos.append(x0 + grp.lead_m + v * t[:, None] + self._offsets(grp)[None, :])
+                pos.append(x0 + grp.lead_m + v * t[:, None]
+                           + np.asarray(grp.wheel_offsets_m())[None, :])
                 names += [wheel_key(*w) for w in grp.wheels]
             if key:
                 enc = self._truth_encoder(tuple(names))
@@ -198,11 +199,6 @@ class TrainService:
                 out[i:j] = [self._truth_encoder(())(int(x)) for x in ns[i:j]]
             i = j
         return out
-
-    @staticmethod
-    def _offsets(grp) -> np.ndarray:
-        return np.concatenate([np.repeat([p.offset_m, p.offset_m - p.vehicle.truck_wheelbase_m],
-                                         2) for p in grp.placements])
 
     def diagnostics_message(self, stamp_ns: int, final: bool = False,
                             error: Optional[str] = None) -> bytes:
