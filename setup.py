@@ -20,7 +20,7 @@ setup(
     ],
     python_requires=">=3.11",
     install_requires=["numpy>=1.26", "scipy>=1.11", "pyyaml>=6.0", "mcap>=1.1",
-                      "rosbags>=0.10"],
+                      "rosbags>=0.10", "threadpoolctl>=3"],
     extras_require={
         "plots": ["matplotlib>=3.6"],
         "dds": ["cyclonedds>=0.10.5"],

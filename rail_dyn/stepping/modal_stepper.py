@@ -13,6 +13,7 @@ from collections import OrderedDict
 import numpy as np
 
 from .basis_cache import load_or_compute
+from .blas_threads import one_blas_thread
 from .modal_track import DiscreteModal, ModalBasis, modal_basis
 
 __all__ = ["ModalStepper", "wheel_zone"]
@@ -31,15 +32,10 @@ _TABLES: OrderedDict = OrderedDict()
 
 
 def _one_blas_thread():
-    """BLAS limited to one thread (threadpoolctl, where installed): the block tables are
-    BLAS products, and OpenBLAS's blocking, so their round-off, depends on its threads
-    (measured: 1e-10 of a peak after a 7 m run at 1 against 2 threads)."""
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:
-        import contextlib
-        return contextlib.nullcontext()
-    return threadpool_limits(limits=1, user_api="blas")
+    """BLAS limited to one thread (``blas_threads.py``): the block tables are BLAS products,
+    and OpenBLAS's blocking, so their round-off, depends on its threads (measured: 1e-10 of
+    a peak after a 7 m run at 1 against 2 threads)."""
+    return one_blas_thread()
 
 
 def _cached_basis(M, C, K, cutoff_hz, zone, mirror) -> tuple[ModalBasis, str]:

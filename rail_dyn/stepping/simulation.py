@@ -17,6 +17,7 @@ from typing import Callable, Iterator, Optional
 import numpy as np
 
 from ..model.contact import ContactState
+from .blas_threads import one_blas_thread
 from .integrators import BandedNewmark, DenseNewmark, NewmarkConstants
 from .outputs import Result
 from .recording import GROUPS, Recorder, Recording
@@ -312,7 +313,12 @@ class Simulation:
     def _step_chunks(self, n: int, run_chunk, recorder: Optional[Recorder] = None) -> list:
         """Steps in chunks between cuts; ``run_chunk(m, offsets, slot, recording)`` steps m
         times. With a ``recorder``, its output steps are recorded; returns a block of sample
-        arrays a chunk (``Recorder.flush``)."""
+        arrays a chunk (``Recorder.flush``). BLAS runs on one thread meanwhile
+        (``blas_threads.py``: its threads only slow the kernels' small products)."""
+        with one_blas_thread():
+            return self._step_chunks_blas1(n, run_chunk, recorder)
+
+    def _step_chunks_blas1(self, n: int, run_chunk, recorder: Optional[Recorder]) -> list:
         sysm = self.system
         V, dt = self.scenario.speed, self.dt
         blocks = []
