@@ -55,7 +55,7 @@ def _cached_basis(M, C, K, cutoff_hz, zone, mirror) -> tuple[ModalBasis, str]:
     if k not in _BASES:  # in memory, else on disk (basis_cache.py), else computed
         _BASES[k] = load_or_compute(
             k, lambda: modal_basis(M, C, K, cutoff_hz, zone, mirror))
-        while len(_BASES) > 4:
+        while len(_BASES) > 6:  # a train's lone and paired windows, narrow and wide (issue 12)
             _BASES.popitem(last=False)
     _BASES.move_to_end(k)
     return _BASES[k], k
@@ -146,7 +146,7 @@ class ModalStepper:
         if key not in _TABLES:
             with _one_blas_thread():  # the same round-off whatever the process's BLAS threads
                 _TABLES[key] = self._block_tables(BLOCK_STEPS)
-            while len(_TABLES) > 4:
+            while len(_TABLES) > 8:
                 _TABLES.popitem(last=False)
         _TABLES.move_to_end(key)
         self.tables = _TABLES[key]

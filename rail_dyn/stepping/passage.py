@@ -33,6 +33,7 @@ from typing import Callable, Iterator, Optional
 import numpy as np
 
 from ..model.consist import Train
+from ..model.contact import half_window
 from ..model.defects import WHEEL_DEFECTS
 from ..model.passage_plan import Group, PassagePlan, plan_train, wheel_key
 from ..model.scenario import Scenario
@@ -113,14 +114,24 @@ class Passage(PassagePlan):
         ``integrator.start_state`` 'auto')."""
         sc = self.scenario
         k0 = self.starts[g.index]
-        if sc.contact.half_window_m is None:  # one window for all groups: the train's
-            # longest defect's, so that they share the modal basis and its tables (the
-            # wheels' zone in the window depends on it)
-            sc = replace(sc, contact=replace(sc.contact, half_window_m=self.half_window_m))
+        if sc.contact.half_window_m is None:
+            sc = replace(sc, contact=replace(sc.contact,
+                                             half_window_m=self.group_half_window_m(g)))
         gsc = replace(sc, vehicle_start_m=self.group_start_m(g),
                       distance_m=self.travel(self.counts[g.index]),
                       defects=tuple(d for d in sc.defects if not isinstance(d, WHEEL_DEFECTS)))
         return Simulation(gsc, g.placements, roll_offset_m=self.travel(k0))
+
+    def group_half_window_m(self, g: Group) -> float:
+        """The group's sub-spring half window: the default rule's 30 mm where its wheels
+        have no flat or shelling (round and out-of-round wheels, most groups), else the
+        train's longest defect's. Two windows, not one a defect length, so that the groups
+        share two modal bases and their tables (the wheels' zone in the window depends on
+        the window); the narrow one halves a window's sub-springs (the 100-car train's
+        longest flat needs 465), which round wheels never reach (measured: truth peaks
+        within 3e-9 of the wide window's on 30 cars, 17 % less CPU)."""
+        local = [d for t in g.trucks for d in t.defects if hasattr(d, "first_contact_m")]
+        return self.half_window_m if local else half_window(self.scenario.contact, [])
 
     def _zone_steps(self, g: Group, sim: Simulation) -> np.ndarray:
         """(wheels, 2) local steps, multiples of ``every``, at which each wheel's contact
