@@ -47,15 +47,18 @@ def test_campaign_scaling_grids_keep_the_mix_and_bad_counts_are_refused(capsys):
 @pytest.mark.slow
 def test_train_bench_gives_a_car_in_yardsticks_of_the_same_run(tmp_path):
     """`rail-dyn bench --train 1`: the yardstick (one truck's passage to a bag) is run in the
-    same process, and the car's cost is given in it as well as in seconds."""
+    same process before and after the train, and the car's cost is given in their mean as
+    well as in seconds."""
     md = tmp_path / "train.md"
     p = subprocess.run([sys.executable, "-m", "rail_dyn", "bench", "--train", "1",
                         "--markdown", str(md)], capture_output=True, text=True, cwd=ROOT,
                        timeout=600)
     assert p.returncode == 0, p.stderr
-    base = float(re.search(r"yardstick: .* CPU ([0-9.]+) s", p.stdout).group(1))
+    before = float(re.search(r"yardstick: .* CPU ([0-9.]+) s", p.stdout).group(1))
+    after = float(re.search(r"yardstick after it ([0-9.]+) s", p.stdout).group(1))
     per_car, ratio = map(float, re.search(r"([0-9.]+) s/car = +([0-9.]+) yardsticks",
                                           p.stdout).groups())
-    assert base > 0 and ratio == pytest.approx(per_car / base, rel=0.02)
+    base = (before + after) / 2
+    assert before > 0 and after > 0 and ratio == pytest.approx(per_car / base, rel=0.02)
     row = [ln for ln in md.read_text().splitlines() if ln.startswith("| 1 | 8 | 2 |")]
     assert len(row) == 1 and f"| {ratio:.2f} |" in row[0], md.read_text()

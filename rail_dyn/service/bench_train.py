@@ -33,22 +33,29 @@ def _scenario(cars: int, out: Path):
     return replace(base, distance_m=need.travel(need.steps) + 1.0)
 
 
-def _baseline_s(tmp: Path) -> float:
+def _baseline_s(tmp: Path, warm: bool = True) -> float:
     """CPU seconds of the yardstick run in the same process: one truck's passage of
     ``wayside_wheel_flat`` (6.6 m at 100 km/h, 4 wheels) into a bag, as ``rail-dyn run``
     does it. The machine's speed varies by a quarter from session to session (the same code's
-    10-car train: 45.3 s one day, 58.2 s another), so the cost per car is also given in
-    these passages, a figure that compares across machines and days."""
+    10-car train: 45.3 s one day, 58.2 s another) and by 10 % within minutes, so the cost per
+    car is also given in these passages, run before and after each train, a figure that
+    compares across machines and days."""
     from msg_adapters.bag import BagWriter
 
     from ..model.scenario import load_scenario
     from .sim_service import SimulatorService
-    svc = SimulatorService(load_scenario("wayside_wheel_flat"), wall_clock_diagnostics=False)
-    svc.run([BagWriter(tmp / "warm")])  # compiled kernels and the modal basis: loaded once
+    if warm:  # compiled kernels and the modal basis: loaded once
+        svc = SimulatorService(load_scenario("wayside_wheel_flat"),
+                               wall_clock_diagnostics=False)
+        svc.run([BagWriter(tmp / "warm")])
+    out = Path(tempfile.mkdtemp(dir=tmp)) / "baseline"
     c0 = time.process_time()
     svc = SimulatorService(load_scenario("wayside_wheel_flat"), wall_clock_diagnostics=False)
-    svc.run([BagWriter(tmp / "baseline")])
-    return time.process_time() - c0
+    svc.run([BagWriter(out)])
+    cpu = time.process_time() - c0
+    for p in out.iterdir():
+        p.unlink()
+    return cpu
 
 
 def run_train_bench(cars_list=(10, 30, 100), say=print) -> list[dict]:
@@ -58,8 +65,9 @@ def run_train_bench(cars_list=(10, 30, 100), say=print) -> list[dict]:
     rows = []
     with tempfile.TemporaryDirectory(prefix="rail_dyn_bench_train_") as tmp:
         tmp = Path(tmp)
-        base = _baseline_s(tmp)
-        say(f"  yardstick: one truck's wayside_wheel_flat passage to a bag, CPU {base:.2f} s")
+        before = _baseline_s(tmp)
+        say(f"  yardstick: one truck's wayside_wheel_flat passage to a bag, CPU {before:.2f} s "
+            f"(again after each train; a car's yardsticks use the mean of the two around it)")
         for cars in cars_list:
             sc = _scenario(cars, tmp)
             c0, w0 = time.process_time(), time.perf_counter()
@@ -67,6 +75,8 @@ def run_train_bench(cars_list=(10, 30, 100), say=print) -> list[dict]:
             bag = BagWriter(tmp / f"bag_{cars}")
             summ = svc.run([bag])
             cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+            after = _baseline_s(tmp, warm=False)
+            base, before = (before + after) / 2, after
             size = sum(p.stat().st_size for p in (tmp / f"bag_{cars}").iterdir())
             row = {"cars": cars, "wheels": 8 * cars, "groups": len(svc.passage.groups),
                    "steps": sum(svc.passage.counts), "messages": summ.messages,
@@ -77,7 +87,7 @@ def run_train_bench(cars_list=(10, 30, 100), say=print) -> list[dict]:
             say(f"  {cars:4d} cars {row['groups']:4d} groups {row['steps']:>11,} steps "
                 f"{summ.messages:>11,} messages  CPU {cpu:7.1f} s  wall {wall:7.1f} s  "
                 f"{cpu / cars:5.2f} s/car = {cpu / cars / base:5.2f} yardsticks  "
-                f"bag {row['bag_mb']:6.0f} MB")
+                f"bag {row['bag_mb']:6.0f} MB  (yardstick after it {after:.2f} s)")
             for p in (tmp / f"bag_{cars}").iterdir():
                 p.unlink()
     return rows
@@ -87,8 +97,9 @@ def markdown_train(rows: list[dict], pinned: str) -> str:
     lines = [f"Train benchmark: unit trains of loaded 286k cars past the wayside site at 100 "
              f"km/h to a bag, 10 kHz outputs, {pinned}; CPU time.", "",
              f"A car's cost is also given in yardsticks: CPU time of one truck's "
-             f"wayside_wheel_flat passage to a bag in the same run "
-             f"({rows[0]['baseline_cpu_s']:.2f} s here)." if rows else "", "",
+             f"wayside_wheel_flat passage to a bag in the same run, the mean of its runs "
+             f"before and after the train ({rows[0]['baseline_cpu_s']:.2f} s for the first)."
+             if rows else "", "",
              "| cars | wheels | groups | steps | messages | CPU s | s/car | car / yardstick "
              "| bag MB |",
              "|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
