@@ -129,7 +129,7 @@ class Passage(PassagePlan):
         share two modal bases and their tables (the wheels' zone in the window depends on
         the window); the narrow one halves a window's sub-springs (the 100-car train's
         longest flat needs 465), which round wheels never reach (measured: truth peaks
-        within 3e-9 of the wide window's on 30 cars; 20 cars -10 % CPU)."""
+        within 3e-9 of the wide window's on 30 cars; a pair window's kernel -9 % a step)."""
         local = [d for t in g.trucks for d in t.defects if hasattr(d, "first_contact_m")]
         return self.half_window_m if local else half_window(self.scenario.contact, [])
 
