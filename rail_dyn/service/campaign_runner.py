@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import Callable, Optional
 
 from ..model.errors import RailDynError
-from ..stepping.modal_stepper import _one_blas_thread
+from ..stepping.blas_threads import one_blas_thread
 from .campaign import CampaignSpec, run_case
 
 __all__ = ["run_campaign", "CampaignSummary", "read_results"]
@@ -156,7 +156,7 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, scheduler: Optional
         # BLAS single-threaded, as on the workers: the modal kernel's block tables come from
         # BLAS products whose round-off depends on the thread count (1e-10 of a peak after a
         # run: measured, also before issue 12), and a campaign's rows must not
-        with _one_blas_thread():
+        with one_blas_thread():
             for c in todo:
                 finished(c, _worker_case(spec, c, bag_root))
     else:

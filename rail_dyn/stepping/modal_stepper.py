@@ -31,13 +31,6 @@ _BASES: "OrderedDict[str, ModalBasis]" = OrderedDict()  # decompositions, by mat
 _TABLES: OrderedDict = OrderedDict()
 
 
-def _one_blas_thread():
-    """BLAS limited to one thread (``blas_threads.py``): the block tables are BLAS products,
-    and OpenBLAS's blocking, so their round-off, depends on its threads (measured: 1e-10 of
-    a peak after a 7 m run at 1 against 2 threads)."""
-    return one_blas_thread()
-
-
 def _cached_basis(M, C, K, cutoff_hz, zone, mirror) -> tuple[ModalBasis, str]:
     key = hashlib.sha1()
     for A in (M, C, K):
@@ -144,7 +137,9 @@ class ModalStepper:
         key = (basis_key, sim.dt, bool(sc.integrator.contact_predictor), self.paired,
                self.k_mid, np.asarray(row_dofs).tobytes())
         if key not in _TABLES:
-            with _one_blas_thread():  # the same round-off whatever the process's BLAS threads
+            # one BLAS thread: the tables are BLAS products, and OpenBLAS's blocking, so their
+            # round-off, depends on its threads (1e-10 of a peak after a 7 m run, 1 against 2)
+            with one_blas_thread():
                 _TABLES[key] = self._block_tables(BLOCK_STEPS)
             while len(_TABLES) > 8:
                 _TABLES.popitem(last=False)

@@ -94,7 +94,13 @@ class Passage(PassagePlan):
         total = np.zeros((steps.size, si.lines.shape[2]))
         for g in self.groups if groups is None else groups:
             offs = np.asarray(g.wheel_offsets_m())
-            x_lead = self.scenario.vehicle_start_m + g.lead_m + step_m * steps
+            x0 = self.scenario.vehicle_start_m + g.lead_m
+            # a group with no wheel within the tabulated reach at these steps adds nothing
+            # (most groups, for any block of samples)
+            if (not steps.size or x0 + step_m * steps[-1] < lo
+                    or x0 + offs.min() + step_m * steps[0] > hi):
+                continue
+            x_lead = x0 + step_m * steps
             k0, n = self.starts[g.index], self.counts[g.index]
             sel = (((steps <= k0) | (steps > k0 + n)) & (x_lead >= lo)
                    & (x_lead + offs.min() <= hi))

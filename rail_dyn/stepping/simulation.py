@@ -39,7 +39,8 @@ DIVERGED_FORCE_RATIO = 20.0
 AUTO_MODAL_MAX_DOF = 2000
 #: half the spread of the static states whose differences give the rolling start's
 #: velocities and accelerations (m): the static solve's residual (1e-6 of the load) is
-#: ~1e-9 m, 1e-5 m/s^2 in V^2 d2u/ds2 at this spread; the basin's shape varies over a metre
+#: ~1e-9 m, ~0.02 m/s^2 in V^2 d2u/ds2 at 100 km/h and this spread; the basin's shape varies
+#: over a metre
 ROLL_DS_M = 0.01
 
 
@@ -113,12 +114,13 @@ class Simulation:
         u'' = V^2 d2u_s/ds2, taken by central differences of the static states
         ``ROLL_DS_M`` either side of the start."""
         ds, V = ROLL_DS_M, self.scenario.speed
-        back = solve_static(self.system, -ds, guess=self.static)
-        ahead = solve_static(self.system, ds, guess=self.static)
-        for x, name in ((lambda s: s.u_track, ""), (lambda s: s.u_vehicle, "v")):
-            b, c, f = x(back), x(self.static), x(ahead)
-            setattr(self, "v" + name, V * (f - b) / (2 * ds))
-            setattr(self, "a" + name, V * V * (f - 2 * c + b) / ds ** 2)
+        b = solve_static(self.system, -ds, guess=self.static)
+        c = self.static
+        f = solve_static(self.system, ds, guess=self.static)
+        self.v = V * (f.u_track - b.u_track) / (2 * ds)
+        self.a = V * V * (f.u_track - 2 * c.u_track + b.u_track) / ds ** 2
+        self.vv = V * (f.u_vehicle - b.u_vehicle) / (2 * ds)
+        self.av = V * V * (f.u_vehicle - 2 * c.u_vehicle + b.u_vehicle) / ds ** 2
 
     @property
     def _md(self):
