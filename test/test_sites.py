@@ -143,3 +143,93 @@ def test_rail_dyn_site_prints_coverage_and_draws_the_site(tmp_path):
     assert "axle_1/left   coverage   58%  struck outside every circuit" in p.stdout, p.stdout
     png = tmp_path / "site.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 20_000
+
+
+def _detect_json(bag, *params):
+    args = [a for s in params for a in ("--param", s)]
+    p = subprocess.run([sys.executable, "-m", "rail_dyn", "detect", str(bag), "--json", *args],
+                       capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert p.returncode == 0, p.stderr
+    return json.loads(p.stdout)
+
+
+def _circuit_peaks_by_hand(t, force, x, layout, side):
+    inside = np.zeros(t.size, dtype=bool)
+    for c in layout.cribs:
+        if c.rail == side:
+            inside |= (x >= c.gauge_from_m) & (x <= c.gauge_to_m)
+    return float(force[inside].max())
+
+
+@pytest.mark.slow
+def test_sound_wheels_beside_a_flat_read_their_own_force_not_its_waves(tmp_path):
+    """The round wheel behind the flat on the same rail: read over its whole crib pulses it
+    took in the flat's waves as it entered a crib, +25 % over its own force between the
+    gauges; read between the gauges (the site's geometry and its fitted passage) it is
+    within 2 %. The in-circuit truth is checked against a computation by hand from the
+    bag's contact forces and the site's gauges."""
+    from msg_adapters.replay import contact_forces
+    from rail_dyn.service.detect_replay import bag_site
+    bag = tmp_path / "bag"
+    p = subprocess.run([sys.executable, "-m", "rail_dyn", "run", "wayside_wheel_flat", "--out",
+                        str(bag)], capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert p.returncode == 0, p.stderr
+    sc = load_scenario("wayside_wheel_flat")
+    t, force = contact_forces(bag)
+    gauge = _detect_json(bag)
+    rows = {r["key"]: r for r in gauge["passages"]}
+    for i, key in enumerate(("axle_1/left", "axle_1/right", "axle_2/left", "axle_2/right")):
+        axle, side = key.split("/")
+        x = sc.vehicle_start_m - (sc.vehicle.truck_wheelbase_m if axle == "axle_2" else 0) \
+            + sc.speed * t
+        hand = _circuit_peaks_by_hand(t, force[:, i], x, bag_site(bag), side)
+        assert rows[key]["true_circuit_peak_kn"] == pytest.approx(hand / 1e3, rel=1e-9)
+    xt = gauge["summary"]["crosstalk"]
+    assert xt["n"] == 3 and abs(xt["worst_pct"]) < 2.0, xt
+    pulse = _detect_json(bag, "window=pulse")["summary"]["crosstalk"]
+    assert pulse["worst_key"] == "axle_2/left" and pulse["worst_pct"] > 10.0, pulse
+    # the flat itself reads as before: its level and its in-circuit force within 3 %
+    flat = rows["axle_1/left"]
+    assert flat["level"] == "WARN" and abs(flat["circuit_error_pct"]) < 3.0, flat
+
+
+@pytest.mark.slow
+def test_a_trains_in_circuit_truth_equals_its_contact_forces_over_the_gauges(tmp_path):
+    """A train's passage computes each wheel's in-circuit peak while it steps; the bag's
+    truth contact forces (each wheel's chainage and force a sample) give the same by hand."""
+    from msg_adapters.replay import _payloads, namespace_of
+    from msg_adapters.typestore import deserialize
+    from rail_dyn.service.detect_replay import bag_site
+    train = tmp_path / "one.yaml"
+    train.write_text("cars:\n  - {type: coal_286k, load: loaded}\ndefects:\n"
+                     "  - {car: 1, axle: 2, side: left, type: wheel_flat, length_m: 0.08, "
+                     "shape: fresh, first_contact_m: 1.2}\n")
+    f = tmp_path / "t.yaml"
+    f.write_text(f"extends: short_mixed_5\ntrain: {train}\ndistance_m: 24.0\n")
+    bag = tmp_path / "bag"
+    p = subprocess.run([sys.executable, "-m", "rail_dyn", "run", str(f), "--out", str(bag)],
+                       capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert p.returncode == 0, p.stderr
+    ns = namespace_of(bag)
+    topic = f"{ns}/wayside/truth/contact_forces"
+    series: dict = {}
+    for data in _payloads(bag, [topic])[topic]:
+        js = deserialize("sensor_msgs/msg/JointState", data)
+        for n, x, e in zip(js.name, js.position, js.effort):
+            series.setdefault(n, []).append((x, e))
+    layout = bag_site(bag)
+    report = _detect_json(bag)
+    rows = {r["key"]: r for r in report["passages"]}
+    assert len(rows) == 8
+    for key, xe in series.items():
+        a = np.array(xe)
+        hand = _circuit_peaks_by_hand(np.arange(len(a)), a[:, 1], a[:, 0], layout,
+                                      key.split("/")[2])
+        assert rows[key]["true_circuit_peak_kn"] == pytest.approx(hand / 1e3, rel=1e-6), key
+    xt = report["summary"]["crosstalk"]
+    assert xt["n"] >= 4 and abs(xt["worst_pct"]) < 3.0, xt
+    # a train's wheels carry their coverage and where their defects struck, as one truck's
+    assert all(0.5 < r["coverage"] < 0.7 for r in rows.values())
+    flat = rows["1/2/left"]
+    assert flat["defect_observable"] is not None, flat
+    assert rows["1/1/left"]["defect_observable"] is None

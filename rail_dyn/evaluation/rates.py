@@ -112,6 +112,38 @@ def calibration_by(rows: Sequence[dict], key: Callable[[dict], Optional[float]])
     return out
 
 
+LOCALISED = ("wheel_flat", "wheel_shelling")
+
+
+def crosstalk(rows: Sequence[dict], reach_axles: int = 2) -> dict:
+    """What other wheels add to a sound wheel's reading: ``circuit_error_pct`` (the reading
+    against the wheel's own largest force while between a circuit's gauges, so that the
+    site's coverage is not counted) over the sound wheels within ``reach_axles`` axles of a
+    wheel with a flat or shelling, either rail, within one run (``case_id``) and detector.
+    {n, mean_pct, worst_pct (largest in size, its sign kept), worst_key}; n 0 when there
+    are none."""
+    errs, keys = [], []
+    runs: dict = {}
+    for r in _wheels(rows):
+        runs.setdefault((r.get("case_id"), r.get("detector")), []).append(r)
+    for rs in runs.values():
+        def order(r):
+            return ((r.get("car") or 1) - 1) * 4 + (r.get("axle") or 0)
+        hits = [order(r) for r in rs if r.get("defect_kind") in LOCALISED]
+        for r in rs:
+            e = r.get("circuit_error_pct")
+            if (r.get("defect_count") == 0 and e is not None and math.isfinite(e)
+                    and any(abs(order(r) - h) <= reach_axles for h in hits)):
+                errs.append(e)
+                keys.append(r.get("key", ""))
+    if not errs:
+        return {"n": 0}
+    a = np.asarray(errs)
+    w = int(np.argmax(np.abs(a)))
+    return {"n": int(a.size), "mean_pct": float(a.mean()), "worst_pct": float(a[w]),
+            "worst_key": keys[w]}
+
+
 def summary(rows: Sequence[dict]) -> dict:
     """The headline figures of one detector's rows."""
     wheels = _wheels(rows)
@@ -124,7 +156,8 @@ def summary(rows: Sequence[dict]) -> dict:
             "false_alarms": false_alarms(rows),
             "missed": sum(1 for x in wheels if x["level"] == "MISSED"),
             "calibration": ({"n": int(ratio.size), "mean": float(ratio.mean()),
-                             "std": float(ratio.std())} if ratio.size else {"n": 0})}
+                             "std": float(ratio.std())} if ratio.size else {"n": 0}),
+            "crosstalk": crosstalk(rows)}
 
 
 def speed_of(r: dict) -> Optional[float]:

@@ -52,6 +52,9 @@ class TruthWheel:
     coverage: float = math.nan
     #: per defect: the circuits it struck inside ('' none: not observable; None unknown)
     struck_in: tuple = ()
+    #: its largest contact force while between the gauge sections of one of its rail's
+    #: circuits, N (what a perfect crib circuit reads; NaN: unknown)
+    circuit_peak_n: float = math.nan
 
 
 def truck_wheel_key(wheel: str, side: str) -> Optional[str]:
@@ -101,6 +104,9 @@ def score(passages: Sequence, wheels: Sequence[TruthWheel],
                "peak_kn": None, "nominal_kn": None, "impact_ratio": None, "speed_kmh": None,
                "time_s": None, "true_peak_kn": w.true_peak_n / 1e3,
                "true_nominal_kn": w.nominal_n / 1e3, "error_pct": None,
+               "true_circuit_peak_kn": (None if math.isnan(w.circuit_peak_n)
+                                        else w.circuit_peak_n / 1e3),
+               "circuit_error_pct": None,
                "true_load_level": load_level(w.true_peak_n, scoring),
                "true_condition": condition_of(w.defects, scoring),
                "defects": defects_text(w.defects), "defect_count": len(w.defects),
@@ -114,10 +120,13 @@ def score(passages: Sequence, wheels: Sequence[TruthWheel],
             _detected(row, p)
             if w.true_peak_n > 0:
                 row["error_pct"] = (p.peak_n / w.true_peak_n - 1) * 100
+            if w.circuit_peak_n > 0:
+                row["circuit_error_pct"] = (p.peak_n / w.circuit_peak_n - 1) * 100
         rows.append(row)
     for p in phantoms:
         row = {"key": "", "car": None, "axle": None, "side": p.side, "car_type": "",
                "load": "", "true_peak_kn": None, "true_nominal_kn": None, "error_pct": None,
+               "true_circuit_peak_kn": None, "circuit_error_pct": None,
                "true_load_level": NO_WHEEL, "true_condition": NO_WHEEL, "defects": "",
                "defect_count": 0, "defect_kind": "", "defect_size_m": None,
                "coverage": None, "defect_observable": None, "defect_struck_in": ""}

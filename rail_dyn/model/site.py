@@ -91,6 +91,12 @@ class SiteLayout:
                              f"{', '.join(c.name for c in self.cribs) or 'none'}")
         return s.chainage_m
 
+    def gauge_span(self, name: str) -> tuple[float, float]:
+        """A crib's gauge sections' chainages (from, to), m."""
+        self.crib_chainage(name)
+        s = self.sensor(name)
+        return (s.gauge_from_m, s.gauge_to_m)
+
     def segment_mass_kg(self, name: str) -> float:
         """The rail's mass between a crib's gauge sections."""
         s = self.sensor(name)
@@ -196,6 +202,8 @@ def tread_spans(layout: SiteLayout, rail: str, x0_m: float, distance_m: float,
         a, b = max(c.gauge_from_m - x0_m, 0.0), min(c.gauge_to_m - x0_m, distance_m)
         while a < b:  # split at whole turns of the wheel
             k = math.floor(a / C)
+            if (k + 1) * C <= a:  # a/C rounded down across a whole turn
+                k += 1
             end = min(b, (k + 1) * C)
             spans.append((a - k * C, end - k * C))
             a = end

@@ -315,7 +315,8 @@ def _print_detect_report(rows, source, ncribs, train, scored, scoring) -> None:
             f"{'ratio':>6s} {'km/h':>6s}")
     cover = scored and any(r.get("coverage") is not None for r in wheels)
     if scored:
-        head += (f" {'true peak':>10s} {'error':>7s} {'load':>5s} {'condition':11s}"
+        head += (f" {'true peak':>10s} {'error':>7s} {'in circ.':>8s} {'error':>7s}"
+                 f" {'load':>5s} {'condition':11s}"
                  + (f" {'seen':>5s}" if cover else "") + " defects")
     print(head)
     for r in rows:
@@ -324,9 +325,11 @@ def _print_detect_report(rows, source, ncribs, train, scored, scoring) -> None:
                 f"{_fmt(r.get('peak_kn'), '.1f', 8)} {_fmt(r.get('nominal_kn'), '.1f', 8)} "
                 f"{_fmt(r.get('impact_ratio'), '.2f', 6)} {_fmt(r.get('speed_kmh'), '.1f', 6)}")
         if scored:
-            err = r.get("error_pct")
+            err, cerr = r.get("error_pct"), r.get("circuit_error_pct")
             line += (f" {_fmt(r.get('true_peak_kn'), '.1f', 10)} "
                      + (f"{'-':>7s}" if err is None else f"{err:+6.1f}%")
+                     + f" {_fmt(r.get('true_circuit_peak_kn'), '.1f', 8)} "
+                     + (f"{'-':>7s}" if cerr is None else f"{cerr:+6.1f}%")
                      + f" {r['true_load_level']:>5s} {r['true_condition']:11s}"
                      + (f" {_fmt(r.get('coverage'), '.0%', 5)}" if cover else "")
                      + f" {r['defects']}"
@@ -335,6 +338,9 @@ def _print_detect_report(rows, source, ncribs, train, scored, scoring) -> None:
                         if r.get("defect_struck_in") else ""))
         print(line.rstrip())
     hidden = [r["key"] for r in wheels if r.get("defect_observable") is False]
+    if scored:
+        print("  true peak: the wheel's largest force in the measuring zone; in circ.: while "
+              "between a circuit's gauges (what a perfect crib circuit reads)")
     if cover:
         print("  seen: the fraction of the wheel's circumference that rolled over its rail's "
               "crib circuits")
@@ -342,6 +348,12 @@ def _print_detect_report(rows, source, ncribs, train, scored, scoring) -> None:
         print(f"  not observable at this site (not a detector's miss): {', '.join(hidden)}: "
               f"every defect struck outside the crib circuits")
     if scored:
+        from ..evaluation.rates import crosstalk
+        xt = crosstalk(rows)
+        if xt["n"]:
+            print(f"  cross-talk: {xt['n']} sound wheels within 2 axles of a flat or shelling "
+                  f"read {xt['mean_pct']:+.1f} % mean, {xt['worst_pct']:+.1f} % worst "
+                  f"({xt['worst_key']}) against their own force in the circuits")
         limits = (f"condition truth (a wheel's defects against their limits: flat "
                   f"{scoring.flat_length_m * 1e3:.1f} mm, shelling "
                   f"{scoring.shelling_length_m * 1e3:.1f} mm, out-of-round "
@@ -420,8 +432,9 @@ def cmd_info(args) -> int:
 
 
 def cmd_site(args) -> int:
-    """A scenario's site without running it: its circuits, and for one truck each wheel's
-    coverage and where its defects strike; ``--plots``: the site along the track."""
+    """A scenario's site without running it: its circuits, each wheel's coverage and where
+    its defects strike (a train: the wheels with defects); ``--plots``: the site along the
+    track."""
     import math
 
     from ..evaluation.wheels import scenario_wheels
@@ -436,14 +449,18 @@ def cmd_site(args) -> int:
             print(f"  {rail:5s} rail: {len(mine)} circuits, {mine[0].gauge_from_m:.3f}-"
                   f"{mine[-1].gauge_to_m:.3f} m, gauge spans {mine[0].gauge_length_m:.3f} m "
                   f"each, {sum(c.gauge_length_m for c in mine):.2f} m in all")
-    if sc.train is None and lay.cribs:
-        for w in scenario_wheels(sc):
+    if lay.cribs:
+        wheels = scenario_wheels(sc)
+        if sc.train is not None:  # every wheel passes the whole site: list those with defects
+            cov = [w.coverage for w in wheels]
+            print(f"  {len(wheels)} wheels, coverage {min(cov):.0%}"
+                  + (f"-{max(cov):.0%}" if max(cov) - min(cov) > 0.005 else " each"))
+            wheels = [w for w in wheels if w.defects]
+        for w in wheels:
             struck = "; ".join(("struck in " + s) if s else "struck outside every circuit"
                                for s in w.struck_in if s is not None)
             tail = f"  {struck}" if struck else ""
             print(f"  {w.key:13s} coverage {w.coverage:5.0%}{tail}")
-    elif sc.train is not None:
-        print("  (a train: coverage per wheel is not computed yet)")
     if args.plots:
         from .plots import plot_site
         out = Path(args.plots)

@@ -338,7 +338,6 @@ def plot_site(scenario, path: Path) -> Path:
     import math
 
     from ..evaluation.wheels import scenario_wheels
-    from ..model.params import WHEEL_NAMES
     from ..model.site import site_layout, tread_spans
     plt = _plt()
     lay = site_layout(scenario)
@@ -352,23 +351,29 @@ def plot_site(scenario, path: Path) -> Path:
                 top.broken_barh([(c.gauge_from_m, c.gauge_length_m)], (row - 0.3, 0.6),
                                 color="C0", alpha=0.6)
     wheels = scenario_wheels(scenario)
-    for name, w in zip(WHEEL_NAMES, wheels):
-        x0 = scenario.vehicle_start_m - (0.0 if w.axle == 1 else v.truck_wheelbase_m)
+    if scenario.train is not None:  # a train: its wheels with defects, else its first axle
+        wheels = [w for w in wheels if w.defects] or wheels[:2]
+    far = max((c.gauge_to_m for c in lay.cribs), default=0.0)
+
+    def travel(w):  # as far as the wheel rolls in the run (a train's: past the site)
+        return scenario.distance_m if scenario.train is None else far - w.start_m + 1.0
+    for w in wheels:
         row = 0 if w.side == "left" else 1
         for d in w.defects:
             if math.isnan(d.position_m):
                 continue
             k = 0
-            while d.position_m + k * C <= scenario.distance_m:
-                top.plot(x0 + d.position_m + k * C, row, "rv", ms=7)
+            while d.position_m + k * C <= travel(w):
+                top.plot(w.start_m + d.position_m + k * C, row, "rv", ms=7)
                 k += 1
     top.set_yticks([0, 1], ["left rail", "right rail"])
     top.set_xlabel("chainage (m)")
     top.set_title(f"{scenario.name}: crib circuits (gauge spans) and where defects strike (v)")
     top.grid(alpha=0.3, axis="x")
-    for i, (name, w) in enumerate(zip(WHEEL_NAMES, wheels)):
-        x0 = scenario.vehicle_start_m - (0.0 if w.axle == 1 else v.truck_wheelbase_m)
-        spans = tread_spans(lay, w.side, x0, scenario.distance_m, C)
+    if scenario.train is not None and lay.cribs:
+        top.set_xlim(min(c.gauge_from_m for c in lay.cribs) - 1.0, far + 1.0)
+    for i, w in enumerate(wheels):
+        spans = tread_spans(lay, w.side, w.start_m, travel(w), C)
         bottom.broken_barh([(a, b - a) for a, b in spans], (i - 0.35, 0.7), color="C2")
         for d in w.defects:
             if not math.isnan(d.position_m):

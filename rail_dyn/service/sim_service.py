@@ -73,7 +73,7 @@ def wheel_defects_message(scenario: Scenario, stamp_ns: int,
     ``evaluation.wheels``) with its defects' kind, size, depth, shape and place on the tread,
     and for one truck the times its contact point is in the measuring zone."""
     from ..evaluation.truth import defects_to_values
-    from ..evaluation.wheels import scenario_wheels
+    from ..evaluation.wheels import scenario_wheels, windows_to_text
     statuses = []
     for i, w in enumerate(scenario_wheels(scenario)):
         values = {"axle": w.axle, "side": w.side}
@@ -87,6 +87,8 @@ def wheel_defects_message(scenario: Scenario, stamp_ns: int,
         values.update(defects_to_values(w.defects))
         if not math.isnan(w.coverage):  # what the site can see of this wheel
             values["coverage"] = f"{w.coverage:.6f}"
+        if w.circuit_windows_s:
+            values["circuit_windows_s"] = windows_to_text(w.circuit_windows_s)
         for i, where in enumerate(w.struck_in):
             if where is not None:
                 values[f"defect_{i}.struck_in"] = where

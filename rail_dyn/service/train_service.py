@@ -142,7 +142,8 @@ class TrainService:
                            "car_type": w.car_type, "load": w.load,
                            "true_peak_n": f"{w.peak_n:.6g}", "nominal_n": f"{w.nominal_n:.6g}",
                            "ratio": f"{w.ratio:.4f}", "peak_time_s": f"{w.peak_time_s:.6f}",
-                           "enter_s": f"{w.enter_s:.6f}", "leave_s": f"{w.leave_s:.6f}"}})
+                           "enter_s": f"{w.enter_s:.6f}", "leave_s": f"{w.leave_s:.6f}",
+                           "circuit_peak_n": f"{w.circuit_peak_n:.9g}"}})
         return serialize("diagnostic_msgs/msg/DiagnosticArray",
                          mk.diagnostic_array(stamp_ns, statuses))
 

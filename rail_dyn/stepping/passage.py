@@ -26,6 +26,7 @@ order (:meth:`Passage.stream`).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields, replace
 from functools import cached_property
 from typing import Callable, Iterator, Optional
@@ -56,6 +57,10 @@ class WheelTruth:
     peak_time_s: float
     enter_s: float        # the wheel's contact point enters the zone
     leave_s: float
+    #: largest contact force at an output sample at which its contact point was between the
+    #: gauge sections of one of its rail's crib circuits (NaN: never; what a perfect crib
+    #: circuit reads of it)
+    circuit_peak_n: float = math.nan
 
     @property
     def key(self) -> str:
@@ -162,6 +167,8 @@ class Passage(PassagePlan):
         cuts = sorted({int(c) for c in zs.ravel()} | {0, n})
         nw = len(g.wheels)
         peak = np.full(nw, -np.inf)
+        circuit = np.full(nw, -np.inf)
+        spans = self._circuit_steps(g, sim)
         sampled = np.full(nw, -np.inf)
         at = np.zeros(nw, dtype=np.int64)
         for a, b in zip(cuts, cuts[1:]):
@@ -178,10 +185,32 @@ class Passage(PassagePlan):
                 later = inside & (fmax > sampled)
                 sampled[later] = fmax[later]
                 at[later] = blk["step"][j[later]] + k0
+                for i, (lo, hi) in enumerate(spans):
+                    st = blk["step"][:, None]
+                    m = ((st >= lo) & (st <= hi)).any(1)
+                    if m.any():
+                        circuit[i] = max(circuit[i], float(f[m, i].max()))
                 yield self._globalise(blk, k0, keys), None
             better = inside & (sim.peak_force > peak)
             peak[better] = sim.peak_force[better]
-        yield None, self._truths(g, sim, zs, peak, at)
+        yield None, self._truths(g, sim, zs, peak, at, circuit)
+
+    def _circuit_steps(self, g: Group, sim: Simulation) -> list:
+        """Per wheel of the group, (from, to) arrays of the local steps at which its contact
+        point is between the gauge sections of each crib circuit of its rail."""
+        V, dt = self.scenario.speed, self.dt
+        x0 = sim.scenario.vehicle_start_m + np.asarray(sim.system.vehicle.x_offset)
+        out = []
+        for i, (_, _, side) in enumerate(g.wheels):
+            cribs = [c for c in self.site_layout.cribs if c.rail == side]
+            out.append((np.array([(c.gauge_from_m - x0[i]) / (V * dt) for c in cribs]),
+                        np.array([(c.gauge_to_m - x0[i]) / (V * dt) for c in cribs])))
+        return out
+
+    @cached_property
+    def site_layout(self):
+        from ..model.site import site_layout
+        return site_layout(self.scenario)
 
     def _globalise(self, blk: dict, k0: int, keys) -> dict:
         out = {"step": blk["step"] + k0, "contact_force": blk["contact_force"]}
@@ -190,7 +219,7 @@ class Passage(PassagePlan):
                 out[k] = np.nan_to_num(v)  # outside the group's window: nothing of it
         return out
 
-    def _truths(self, g, sim, zs, peak, at) -> list:
+    def _truths(self, g, sim, zs, peak, at, circuit) -> list:
         dt = self.dt
         k0 = self.starts[g.index]
         loads = sim.system.static_loads
@@ -200,7 +229,8 @@ class Passage(PassagePlan):
             out.append(WheelTruth(
                 car, axle, side, c.type, c.load if c.mass_kg is None else "mass",
                 float(loads[i]), float(peak[i]), float(at[i] * dt),
-                float((k0 + zs[i, 0]) * dt), float((k0 + zs[i, 1]) * dt)))
+                float((k0 + zs[i, 0]) * dt), float((k0 + zs[i, 1]) * dt),
+                float(circuit[i]) if np.isfinite(circuit[i]) else math.nan))
         return out
 
     def stream(self, progress: Optional[Callable[[float], None]] = None,

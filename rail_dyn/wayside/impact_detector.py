@@ -52,6 +52,16 @@ class DetectorParams:
     min_pulse_s: float = param(0.0025, gt=0, unit="s", doc="shorter pulses are not wheels "
                                "(impact waves running along the rail); a wheel takes ~4 ms to "
                                "cross a crib even at 400 km/h")
+    window: str = param("gauge", choices=("gauge", "pulse"),
+                        doc="where a wheel's load is read on each crib: 'gauge', only while "
+                            "the wheel is between the crib's two gauge sections, the times "
+                            "from the site's gauge chainages and the wheel's fitted passage "
+                            "(its speed and timing over all cribs); 'pulse', anywhere in the "
+                            "crib's load pulse, which also takes in waves from a neighbouring "
+                            "wheel's impact as the wheel enters or leaves",
+                        source="measured on a 3-car loaded train with an 80 mm flat: a "
+                               "round neighbour read +3.2 % over its own in-circuit force "
+                               "with 'pulse', within 0.3 % with 'gauge' (docs/sites.md)")
 
     def check(self, path: str) -> None:
         from ..model.errors import ScenarioError
@@ -125,7 +135,8 @@ def pulses(t: np.ndarray, f: np.ndarray, threshold: float, merge_gap: float = 0.
 def detect_impacts(t: np.ndarray, crib_load: np.ndarray, names: Sequence[str],
                    chainage: Sequence[float], params: Optional[DetectorParams] = None,
                    crib_accel: Optional[np.ndarray] = None,
-                   segment_mass_kg: Optional[Sequence[float]] = None) -> list[WheelPassage]:
+                   segment_mass_kg: Optional[Sequence[float]] = None,
+                   gauge_spans: Optional[Sequence[tuple]] = None) -> list[WheelPassage]:
     """Wheel passages from crib-circuit load histories.
 
     Args:
@@ -138,6 +149,9 @@ def detect_impacts(t: np.ndarray, crib_load: np.ndarray, names: Sequence[str],
         params: levels and thresholds.
         segment_mass_kg: (cribs,) the rail's mass between each crib's gauges, kg, from the
             site (the inertia correction; default: the paper's track, 20.5 kg).
+        gauge_spans: (cribs,) each crib's gauge sections' chainages (from, to), m, from the
+            site: with ``params.window`` 'gauge' a wheel's load on a crib is read only while
+            it is between them (default: the pulses, as with 'pulse').
     """
     p = params or DetectorParams()
     load = np.asarray(crib_load, dtype=float)
@@ -149,20 +163,25 @@ def detect_impacts(t: np.ndarray, crib_load: np.ndarray, names: Sequence[str],
     for c, name in enumerate(names):
         side = "left" if name.endswith("left") else "right"
         sides[side].append((chainage[c], pulses(t, p.gain * load[:, c], p.presence_n,
-                                                p.merge_gap_s, p.min_pulse_s)))
+                                                p.merge_gap_s, p.min_pulse_s), c))
+    gauged = gauge_spans is not None and p.window == "gauge"
     out = []
     for side, cribs in sides.items():
         if not cribs:
             continue
-        n_wheels = min(len(pl) for _, pl in cribs)
+        n_wheels = min(len(pl) for _, pl, _ in cribs)
         for w in range(n_wheels):
-            peaks = np.array([pl[w][1] for _, pl in cribs])
-            plateaus = np.array([pl[w][2] for _, pl in cribs])
-            centres = np.array([pl[w][3] for _, pl in cribs])
-            x = np.array([x for x, _ in cribs])
+            peaks = np.array([pl[w][1] for _, pl, _ in cribs])
+            plateaus = np.array([pl[w][2] for _, pl, _ in cribs])
+            times = np.array([pl[w][0] for _, pl, _ in cribs])
+            centres = np.array([pl[w][3] for _, pl, _ in cribs])
+            x = np.array([x for x, _, _ in cribs])
             speed = _speed_kmh(centres, x)
+            if gauged and math.isfinite(speed) and speed > 0:
+                _in_gauge(t, p.gain * load, [c for _, _, c in cribs], gauge_spans, centres, x,
+                          speed / 3.6, peaks, plateaus, times)
             i = int(np.argmax(peaks))
-            wp = WheelPassage(wheel=f"axle_{w + 1}", side=side, time_s=cribs[i][1][w][0],
+            wp = WheelPassage(wheel=f"axle_{w + 1}", side=side, time_s=float(times[i]),
                               peak_n=float(peaks[i]), nominal_n=float(np.median(plateaus)),
                               speed_kmh=speed, n_cribs=len(cribs),
                               per_crib_n=[float(v) for v in peaks])
@@ -172,6 +191,23 @@ def detect_impacts(t: np.ndarray, crib_load: np.ndarray, names: Sequence[str],
                 wp.level = "WARN"
             out.append(wp)
     return sorted(out, key=lambda w: (w.wheel, w.side))
+
+
+def _in_gauge(t, load, cols, spans, centres, x, v, peaks, plateaus, times) -> None:
+    """Each crib's peak, plateau and peak time (updated in place) read only while the wheel
+    is between the crib's gauge sections: its passage fitted over all cribs (speed ``v`` m/s,
+    the median time offset of the pulse centres), so a wave that loads a crib as the wheel
+    enters or leaves it (a neighbour's impact) is not taken for the wheel's load. A crib
+    whose window holds no sample keeps its pulse's values."""
+    t0 = float(np.median(centres - x / v))      # the wheel at chainage 0
+    for k, c in enumerate(cols):
+        a, b = spans[c]
+        lo, hi = np.searchsorted(t, t0 + a / v), np.searchsorted(t, t0 + b / v, "right")
+        if hi <= lo:
+            continue
+        seg = np.nan_to_num(load[lo:hi, c], nan=0.0)
+        j = int(np.argmax(seg))
+        peaks[k], plateaus[k], times[k] = seg[j], float(np.median(seg)), t[lo + j]
 
 
 def _speed_kmh(t: np.ndarray, x: np.ndarray) -> float:
@@ -208,6 +244,7 @@ class StreamingDetector:
         self.site = site or DEFAULT_SITE
         self.chainage = [self.site.crib_chainage(n) for n in self.names]
         self.segment_mass = [self.site.segment_mass_kg(n) for n in self.names]
+        self.gauge_spans = [self.site.gauge_span(n) for n in self.names]
         self._t, self._load, self._acc = [], [], []
         self._reported: set = set()
         self._active = False
@@ -239,7 +276,8 @@ class StreamingDetector:
         acc = np.array(self._acc)
         return detect_impacts(np.array(self._t), np.array(self._load), self.names,
                               self.chainage, self.params,
-                              None if np.all(np.isnan(acc)) else acc, self.segment_mass)
+                              None if np.all(np.isnan(acc)) else acc, self.segment_mass,
+                              self.gauge_spans)
 
     def _new_passages(self) -> list[WheelPassage]:
         out = []
