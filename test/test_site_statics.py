@@ -172,3 +172,64 @@ def test_a_group_reads_at_the_site_what_one_long_fixed_track_reads():
         err = np.abs(a - b).max(0) / np.abs(a).max(0)
         worst[k] = float(err.max())
     assert max(worst.values()) < 0.02, sorted(worst.items(), key=lambda kv: -kv[1])[:4]
+
+
+def _flat_group_against_fixed_track(reach_m: float) -> tuple[float, float]:
+    """A 1-car train whose leading truck's 80 mm flat strikes 2.4 and 5.3 m before the
+    site and again inside it: the site's crib forces as the passage gives them (the group
+    simulated over its stretch, read quasi-statically beyond) against the same truck on one
+    long fixed track from 9 m before the site. (worst, median over the cribs) of each
+    crib's largest difference, as a fraction of its peak."""
+    car = {"cars": [{"type": "coal_286k", "load": "loaded"}],
+           "defects": [{"car": 1, "axle": 1, "side": "left", "type": "wheel_flat",
+                        "length_m": 0.08, "shape": "fresh", "first_contact_m": 1.754}]}
+    sc = load_scenario("unit_train_100", {"vehicle_start_m": -12.0, "distance_m": 1e5,
+                                          "train_defect_reach_m": reach_m})
+    train = train_from_mapping(car)
+    p = plan_passage(sc, train, 18)
+    sc = replace(sc, distance_m=p.travel(p.steps) + 0.01)
+    p = plan_passage(sc, train, 18)
+    g = p.groups[0]
+    lo, hi = p.site
+    keys = {f"sensor.{s.name}.force" for s in sc.sensors if s.kind == "crib"}
+    sim_steps, sim_vals = [], {k: [] for k in keys}
+    for blk, _ in p.run_group(g, keys=keys):
+        if blk is not None:
+            sim_steps.append(blk["step"])
+            for k in keys:
+                sim_vals[k].append(blk[k])
+    sim_steps = np.concatenate(sim_steps)
+    x0 = sc.vehicle_start_m + g.lead_m
+    step_m = sc.speed * sc.dt
+    k_a = int(np.ceil((lo - 9.0 - x0) / step_m / p.every)) * p.every
+    k_b = int(np.floor((hi + 3.0 + g.span_m - x0) / step_m / p.every)) * p.every
+    steps = np.arange(k_a, k_b + 1, p.every)
+    got = p.quasi_static(steps, keys, groups=[g])
+    idx = np.searchsorted(steps, sim_steps)
+    ok = (idx < steps.size) & (steps[np.minimum(idx, steps.size - 1)] == sim_steps)
+    for k in keys:
+        got[k][idx[ok]] += np.concatenate(sim_vals[k])[ok]
+    fixed = replace(sc, train=None, track=replace(sc.track, mode="fixed"),
+                    vehicle_start_m=x0 + steps[0] * step_m,
+                    distance_m=(steps[-1] - steps[0]) * step_m + 1e-6,
+                    integrator=replace(sc.integrator, start_state="rolling"))
+    ref = Simulation(fixed, g.placements, roll_offset_m=steps[0] * step_m).record(
+        int(steps[-1] - steps[0]), p.every, ("sensors",))
+    cmp = (steps[1:] - steps[0]) * step_m >= 1.0
+    err = [float(np.abs(ref[k][cmp] - got[k][1:][cmp]).max() / np.abs(ref[k][cmp]).max())
+           for k in keys]
+    return max(err), float(np.median(err))
+
+
+@needs_numba
+@pytest.mark.slow
+def test_an_impacts_waves_from_beyond_the_default_stretch_reach_the_site():
+    """The group with the flat is simulated from train_defect_reach_m (8 m) before the site
+    in a window holding the whole site: every crib force within 5 % of its peak of the long
+    fixed track's (measured 2.5 %, median 0.9 %; 3.2-3.4 % at two other phases of the
+    flat). Left to the default 1 m stretch the impacts 2.4 and 5.3 m away are missing:
+    measured 39.9 % (median 8.9 %)."""
+    worst, median = _flat_group_against_fixed_track(8.0)
+    assert worst < 0.05 and median < 0.02, (worst, median)
+    worst0, _ = _flat_group_against_fixed_track(0.0)
+    assert worst0 > 0.15, worst0

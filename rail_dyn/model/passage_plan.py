@@ -153,6 +153,46 @@ class PassagePlan:
         return self.scenario.speed * step * self.dt
 
 
+def has_local_defects(g: Group) -> bool:
+    """Whether a group's wheels carry a flat or shelling (an impact's rail waves)."""
+    return any(hasattr(d, "first_contact_m") for t in g.trucks for d in t.defects)
+
+
+def group_reach(scenario, g: Group, lead_m: float = LEAD_M, tail_m: float = TAIL_M
+                ) -> tuple[float, float]:
+    """(lead, tail) of a group's simulated stretch, m before the site's first sensor and
+    past its last: ``scenario.train_defect_reach_m`` for a group with a flat or shelling
+    (its impacts' waves reach the site from there), else ``lead_m`` and ``tail_m``."""
+    reach = scenario.train_defect_reach_m
+    if has_local_defects(g) and reach > 0:
+        return max(lead_m, reach), max(tail_m, reach)
+    return lead_m, tail_m
+
+
+#: a group does not start with a flat or shelling this close to its wheel's contact (m along
+#: the tread beyond the defect's half length): the rolling start's velocities come from static
+#: states 10 mm either side, and across a defect they set the car rolling (measured: wheel
+#: loads 300 / 100 kN for a static 163 kN, a start on an 80 mm flat)
+START_CLEAR_M = 0.1
+
+
+def _clear_start(g: Group, travel_m: float, radius_m: float) -> float:
+    """The travel at which the group starts: ``travel_m``, or earlier (not below 0) until no
+    flat or shelling of its wheels is in contact there (a wheel at travel d has its tread
+    point d / R in contact, its defect's centre at first_contact_m)."""
+    C = 2 * math.pi * radius_m
+    local = [d for t in g.trucks for d in t.defects if hasattr(d, "first_contact_m")]
+    d = travel_m
+    for _ in range(50):
+        near = [x for x in local
+                if abs((d - x.first_contact_m + C / 2) % C - C / 2)
+                < x.length_m / 2 + START_CLEAR_M]
+        if not near or d <= 0.0:
+            return max(0.0, d)
+        d -= START_CLEAR_M
+    return max(0.0, d)
+
+
 def plan_train(scenario, train: Train, every: int, *, gap_m: float = GROUP_GAP_M,
                lead_m: float = LEAD_M, tail_m: float = TAIL_M) -> PassagePlan:
     """Check the train against the scenario and plan its passage (no simulation yet)."""
@@ -179,14 +219,16 @@ def plan_train(scenario, train: Train, every: int, *, gap_m: float = GROUP_GAP_M
     starts, counts = [], []
     for g in groups:
         x_lead = sc.vehicle_start_m + g.lead_m       # at travel 0
-        t0 = max(0.0, site[0] - lead_m - x_lead)
+        lead, tail = group_reach(sc, g, lead_m, tail_m)
+        t0 = _clear_start(g, max(0.0, site[0] - lead - x_lead), sc.vehicle.wheel_radius_m)
         k0 = int(math.floor(t0 / step_m / every)) * every
-        t1 = site[1] + tail_m - (x_lead - g.span_m)
+        t1 = site[1] + tail - (x_lead - g.span_m)
         k1 = int(math.ceil(t1 / step_m / every)) * every
         starts.append(k0)
         counts.append(max(every, k1 - k0))
     steps = max(k + n for k, n in zip(starts, counts))
-    need = max(site[1] + tail_m - (sc.vehicle_start_m + g.lead_m - g.span_m) for g in groups)
+    need = max(site[1] + group_reach(sc, g, lead_m, tail_m)[1]
+               - (sc.vehicle_start_m + g.lead_m - g.span_m) for g in groups)
     if sc.distance_m + 1e-9 < need:
         raise ScenarioError(
             f"distance_m: got {sc.distance_m:g}; allowed: >= {need:.2f} m for train "

@@ -105,6 +105,15 @@ class Scenario:
                                  "then its leading axle's chainage at t=0, distance_m must "
                                  "carry its last axle past the sensors, and wheel defects "
                                  "are the train's (car/axle/side)")
+    train_defect_reach_m: float = param(
+        8.0, ge=0, le=20, unit="m",
+        doc="a train's groups of trucks whose wheels carry a flat or shelling are simulated "
+            "from this far before the site to this far past it (others: 1 m), in a window "
+            "that holds the whole site meanwhile, so that the rail waves of impacts that "
+            "far away reach the sensors; 0: as the other groups",
+        source="measured: an 80 mm flat striking 2.4 and 5.3 m before the site moved a "
+               "crib's reading by 40 % of its peak when left out (docs/trains.md); 8 m is "
+               "the site's influence-line reach (stepping/site_statics.REACH_M)")
 
     def load_train(self):
         """The scenario's :class:`~rail_dyn.model.consist.Train` (None without one)."""

@@ -92,7 +92,8 @@ ROW_COLUMNS = ("detector", "detector_name", "key", "car", "axle", "side", "car_t
                "wheel", "level", "peak_kn", "nominal_kn", "impact_ratio", "speed_kmh",
                "time_s", "true_peak_kn", "true_nominal_kn", "error_pct", "true_load_level",
                "true_condition", "defects", "defect_count", "defect_kind", "defect_size_m",
-               "coverage", "defect_observable", "defect_struck_in")
+               "coverage", "defect_observable", "defect_struck_in", "true_circuit_peak_kn",
+               "circuit_error_pct")
 
 
 def _write_case(out: Path, spec: CampaignSpec, case, result: dict) -> None:

@@ -36,7 +36,7 @@ import numpy as np
 from ..model.consist import Train
 from ..model.contact import half_window
 from ..model.defects import WHEEL_DEFECTS
-from ..model.passage_plan import Group, PassagePlan, plan_train, wheel_key
+from ..model.passage_plan import Group, PassagePlan, group_reach, plan_train, wheel_key
 from ..model.scenario import Scenario
 from .simulation import Simulation
 from .site_statics import SiteInfluence
@@ -130,8 +130,24 @@ class Passage(PassagePlan):
                                              half_window_m=self.group_half_window_m(g)))
         gsc = replace(sc, vehicle_start_m=self.group_start_m(g),
                       distance_m=self.travel(self.counts[g.index]),
-                      defects=tuple(d for d in sc.defects if not isinstance(d, WHEEL_DEFECTS)))
+                      defects=tuple(d for d in sc.defects if not isinstance(d, WHEEL_DEFECTS)),
+                      track=replace(sc.track, window_sleepers=self.group_window_sleepers(g)))
         return Simulation(gsc, g.placements, roll_offset_m=self.travel(k0))
+
+    def group_window_sleepers(self, g: Group) -> int:
+        """The scenario's window, or for a group simulated beyond the default stretch (a
+        flat or shelling: ``model.passage_plan.group_reach``) one long enough that the whole
+        site, and a metre beyond it, lies inside the window that follows the group all the
+        while: an impact's waves reach the sensors only inside the window."""
+        sc = self.scenario
+        lead, tail = group_reach(sc, g, self.lead_m, self.tail_m)
+        n = sc.track.window_sleepers
+        if (lead, tail) == (self.lead_m, self.tail_m):
+            return n
+        a = sc.track.sleeper.spacing_m
+        span = g.span_m - g.trucks[0].vehicle.truck_wheelbase_m  # beyond one truck's
+        need = 2 * (self.site[1] - self.site[0] + max(lead, tail) + g.span_m / 2 + 1.0) / a
+        return max(n, math.ceil(need - max(0.0, span) / a))
 
     def group_half_window_m(self, g: Group) -> float:
         """The group's sub-spring half window: the default rule's 30 mm where its wheels

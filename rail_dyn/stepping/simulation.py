@@ -36,7 +36,7 @@ DIVERGED_FORCE_RATIO = 20.0
 
 #: 'auto' uses the modal kernel for endless windows up to this size (40 sleepers): its dense
 #: O(n^3) set-up (1.3 s at 20 sleepers, ~10 s at 40 here) is then repaid within a few metres
-AUTO_MODAL_MAX_DOF = 2000
+AUTO_MODAL_MAX_DOF = 3500
 #: half the spread of the static states whose differences give the rolling start's
 #: velocities and accelerations (m): the static solve's residual (1e-6 of the load) is
 #: ~1e-9 m, ~0.02 m/s^2 in V^2 d2u/ds2 at 100 km/h and this spread; the basin's shape varies

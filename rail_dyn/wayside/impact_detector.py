@@ -169,21 +169,29 @@ def detect_impacts(t: np.ndarray, crib_load: np.ndarray, names: Sequence[str],
     for side, cribs in sides.items():
         if not cribs:
             continue
-        n_wheels = min(len(pl) for _, pl, _ in cribs)
-        for w in range(n_wheels):
-            peaks = np.array([pl[w][1] for _, pl, _ in cribs])
-            plateaus = np.array([pl[w][2] for _, pl, _ in cribs])
-            times = np.array([pl[w][0] for _, pl, _ in cribs])
-            centres = np.array([pl[w][3] for _, pl, _ in cribs])
-            x = np.array([x for x, _, _ in cribs])
-            speed = _speed_kmh(centres, x)
+        cribs.sort(key=lambda c: c[0])
+        x = np.array([c[0] for c in cribs])
+        cols = [c[2] for c in cribs]
+        if gauged:
+            wheels = _wheel_tracks([pl for _, pl, _ in cribs], x)
+        else:  # the k-th pulse on every crib is the k-th wheel
+            n = min(len(pl) for _, pl, _ in cribs)
+            wheels = [[pl[w] for _, pl, _ in cribs] for w in range(n)]
+        for w, track in enumerate(wheels):
+            have = [k for k, pu in enumerate(track) if pu is not None]
+            peaks = np.array([track[k][1] if k in have else np.nan for k in range(len(x))])
+            plateaus = np.array([track[k][2] if k in have else np.nan for k in range(len(x))])
+            times = np.array([track[k][0] if k in have else np.nan for k in range(len(x))])
+            centres = np.array([track[k][3] for k in have])
+            speed = _speed_kmh(centres, x[have])
             if gauged and math.isfinite(speed) and speed > 0:
-                _in_gauge(t, p.gain * load, [c for _, _, c in cribs], gauge_spans, centres, x,
-                          speed / 3.6, peaks, plateaus, times)
-            i = int(np.argmax(peaks))
+                _in_gauge(t, p.gain * load, cols, gauge_spans, centres, x[have],
+                          x, speed / 3.6, peaks, plateaus, times)
+            used = np.isfinite(peaks)
+            i = int(np.nanargmax(peaks))
             wp = WheelPassage(wheel=f"axle_{w + 1}", side=side, time_s=float(times[i]),
-                              peak_n=float(peaks[i]), nominal_n=float(np.median(plateaus)),
-                              speed_kmh=speed, n_cribs=len(cribs),
+                              peak_n=float(peaks[i]), nominal_n=float(np.median(plateaus[used])),
+                              speed_kmh=speed, n_cribs=int(used.sum()),
                               per_crib_n=[float(v) for v in peaks])
             if wp.peak_n >= p.error_n:
                 wp.level = "ERROR"
@@ -193,17 +201,62 @@ def detect_impacts(t: np.ndarray, crib_load: np.ndarray, names: Sequence[str],
     return sorted(out, key=lambda w: (w.wheel, w.side))
 
 
-def _in_gauge(t, load, cols, spans, centres, x, v, peaks, plateaus, times) -> None:
+def _wheel_tracks(per_crib: list, x: np.ndarray) -> list[list]:
+    """The wheels on one rail from the pulses of its cribs (in chainage order ``x``): each
+    wheel a list a crib of its pulse there or None. A wheel crosses crib k at
+    t0 + x_k / v: the speed v is the median over adjacent cribs of each pulse's speed to the
+    next crib's first later pulse; pulses whose t0 = t - x / v lie within a quarter metre of
+    travel are one wheel, and a wheel needs pulses on half the cribs (at least two). A
+    flat's impact loads empty cribs all at once (a pulse at one time on several cribs, not
+    on a wheel's line): those pulses fit no wheel's line and are left out, where taking
+    the k-th pulse for the k-th wheel shifts every later wheel on that crib."""
+    n = len(per_crib)
+    if n < 2:
+        return [[pu] for pu in per_crib[0]] if n else []
+    v = []
+    for k in range(n - 1):
+        nxt = np.array([pu[3] for pu in per_crib[k + 1]])
+        for pu in per_crib[k]:
+            later = nxt[nxt > pu[3]]
+            if later.size:
+                v.append((x[k + 1] - x[k]) / (later.min() - pu[3]))
+    if not v:
+        return []
+    speed = float(np.median(v))
+    tol = 0.25 / speed
+    items = sorted((pu[3] - x[k] / speed, k, pu) for k in range(n) for pu in per_crib[k])
+    clusters: list = []
+    for t0, k, pu in items:
+        if clusters and t0 - clusters[-1][-1][0] <= tol:
+            clusters[-1].append((t0, k, pu))
+        else:
+            clusters.append([(t0, k, pu)])
+    need = max(2, math.ceil(n / 2))
+    out = []
+    for cl in clusters:
+        if len({k for _, k, _ in cl}) < need:
+            continue
+        mid = float(np.median([t0 for t0, _, _ in cl]))
+        track: list = [None] * n
+        for t0, k, pu in cl:  # two pulses on one crib: the one nearer the wheel's line
+            if track[k] is None or abs(t0 - mid) < abs(track[k][3] - x[k] / speed - mid):
+                track[k] = pu
+        out.append(track)
+    return out
+
+
+def _in_gauge(t, load, cols, spans, centres, xc, x, v, peaks, plateaus, times) -> None:
     """Each crib's peak, plateau and peak time (updated in place) read only while the wheel
-    is between the crib's gauge sections: its passage fitted over all cribs (speed ``v`` m/s,
-    the median time offset of the pulse centres), so a wave that loads a crib as the wheel
-    enters or leaves it (a neighbour's impact) is not taken for the wheel's load. A crib
-    whose window holds no sample keeps its pulse's values."""
-    t0 = float(np.median(centres - x / v))      # the wheel at chainage 0
+    is between the crib's gauge sections: its passage fitted over its pulses (centres at
+    chainages ``xc``, speed ``v`` m/s, the median time offset), so a wave that loads a crib
+    as the wheel enters or leaves it (a neighbour's impact) is not taken for the wheel's
+    load, and a crib where the wheel left no pulse (a flat unloading it) is read too. A
+    crib whose window holds no sample keeps its pulse's values (NaN where none)."""
+    t0 = float(np.median(centres - xc / v))      # the wheel at chainage 0
     for k, c in enumerate(cols):
         a, b = spans[c]
         lo, hi = np.searchsorted(t, t0 + a / v), np.searchsorted(t, t0 + b / v, "right")
-        if hi <= lo:
+        if hi <= lo or hi >= t.size:  # not yet all there (live): wait for it
             continue
         seg = np.nan_to_num(load[lo:hi, c], nan=0.0)
         j = int(np.argmax(seg))
