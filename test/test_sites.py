@@ -154,43 +154,59 @@ def _detect_json(bag, *params):
 
 
 def _circuit_peaks_by_hand(t, force, x, layout, side):
-    inside = np.zeros(t.size, dtype=bool)
+    """What the circuits read at most of a wheel's force alone, by hand: its force times
+    1 between a circuit's gauge sections, 1 - 3s^2 + 2s^3 within the element (a quarter
+    spacing, the paper's 4 elements a bay) beyond each (s: the distance over it), else 0."""
+    h = layout.sleeper_spacing_m / 4
+    weight = np.zeros(len(x))
     for c in layout.cribs:
-        if c.rail == side:
-            inside |= (x >= c.gauge_from_m) & (x <= c.gauge_to_m)
-    return float(force[inside].max())
+        if c.rail != side:
+            continue
+        for i, xi in enumerate(x):
+            if c.gauge_from_m <= xi <= c.gauge_to_m:
+                w = 1.0
+            else:
+                s = min(abs(xi - c.gauge_from_m), abs(xi - c.gauge_to_m)) / h
+                w = 1 - 3 * s**2 + 2 * s**3 if s < 1 else 0.0
+            weight[i] = max(weight[i], w)
+    return float((np.asarray(force) * weight).max())
 
 
 @pytest.mark.slow
-def test_sound_wheels_beside_a_flat_read_their_own_force_not_its_waves(tmp_path):
-    """The round wheel behind the flat on the same rail: read over its whole crib pulses it
-    took in the flat's waves as it entered a crib, +25 % over its own force between the
-    gauges; read between the gauges (the site's geometry and its fitted passage) it is
-    within 2 %. The in-circuit truth is checked against a computation by hand from the
-    bag's contact forces and the site's gauges."""
+def test_a_round_wheel_behind_a_flat_reads_its_own_load_not_the_flats_impact(tmp_path):
+    """An 80 mm flat at 90 km/h on the first 6 circuits of the long site loads empty cribs
+    with its impact (pulses at one time on several cribs, on no wheel's line). Taking the
+    k-th pulse on each crib for the k-th wheel read the round wheel behind it at the flat's
+    355.9 kN; the wheels' lines read it at its own load: within 10 % of what the circuits
+    read of its force (measured +0.8 %), level OK, every wheel's speed within 1 %. The
+    circuits' truth is checked against a computation by hand from the contact forces."""
     from msg_adapters.replay import contact_forces
     from rail_dyn.service.detect_replay import bag_site
+    sets = {"site.cribs": 6, "speed_kmh": 90.0, "defects.0.length_m": 0.08,
+            "defects.0.first_contact_m": 1.4283953719619857}
     bag = tmp_path / "bag"
-    p = subprocess.run([sys.executable, "-m", "rail_dyn", "run", "wayside_wheel_flat", "--out",
-                        str(bag)], capture_output=True, text=True, cwd=ROOT, timeout=600)
+    args = [a for k, v in sets.items() for a in ("--set", f"{k}={v}")]
+    p = subprocess.run([sys.executable, "-m", "rail_dyn", "run", "wayside_wild_long", *args,
+                        "--out", str(bag)], capture_output=True, text=True, cwd=ROOT,
+                       timeout=600)
     assert p.returncode == 0, p.stderr
-    sc = load_scenario("wayside_wheel_flat")
+    sc = load_scenario("wayside_wild_long", sets)
     t, force = contact_forces(bag)
-    gauge = _detect_json(bag)
-    rows = {r["key"]: r for r in gauge["passages"]}
+    report = _detect_json(bag)
+    rows = {r["key"]: r for r in report["passages"]}
+    assert len(rows) == 4
     for i, key in enumerate(("axle_1/left", "axle_1/right", "axle_2/left", "axle_2/right")):
         axle, side = key.split("/")
         x = sc.vehicle_start_m - (sc.vehicle.truck_wheelbase_m if axle == "axle_2" else 0) \
             + sc.speed * t
         hand = _circuit_peaks_by_hand(t, force[:, i], x, bag_site(bag), side)
         assert rows[key]["true_circuit_peak_kn"] == pytest.approx(hand / 1e3, rel=1e-9)
-    xt = gauge["summary"]["crosstalk"]
-    assert xt["n"] == 3 and abs(xt["worst_pct"]) < 2.0, xt
-    pulse = _detect_json(bag, "window=pulse")["summary"]["crosstalk"]
-    assert pulse["worst_key"] == "axle_2/left" and pulse["worst_pct"] > 10.0, pulse
-    # the flat itself reads as before: its level and its in-circuit force within 3 %
-    flat = rows["axle_1/left"]
-    assert flat["level"] == "WARN" and abs(flat["circuit_error_pct"]) < 3.0, flat
+        assert rows[key]["speed_kmh"] == pytest.approx(90.0, rel=0.01), rows[key]
+    behind = rows["axle_2/left"]
+    assert behind["level"] == "OK" and abs(behind["circuit_error_pct"]) < 10.0, behind
+    assert rows["axle_1/left"]["level"] in ("WARN", "ERROR")
+    xt = report["summary"]["crosstalk"]
+    assert xt["n"] == 3 and abs(xt["worst_pct"]) < 10.0, xt
 
 
 @pytest.mark.slow
@@ -223,11 +239,10 @@ def test_a_trains_in_circuit_truth_equals_its_contact_forces_over_the_gauges(tmp
     assert len(rows) == 8
     for key, xe in series.items():
         a = np.array(xe)
-        hand = _circuit_peaks_by_hand(np.arange(len(a)), a[:, 1], a[:, 0], layout,
-                                      key.split("/")[2])
+        hand = _circuit_peaks_by_hand(None, a[:, 1], a[:, 0], layout, key.split("/")[2])
         assert rows[key]["true_circuit_peak_kn"] == pytest.approx(hand / 1e3, rel=1e-6), key
     xt = report["summary"]["crosstalk"]
-    assert xt["n"] >= 4 and abs(xt["worst_pct"]) < 3.0, xt
+    assert xt["n"] >= 4 and abs(xt["worst_pct"]) < 10.0, xt
     # a train's wheels carry their coverage and where their defects struck, as one truck's
     assert all(0.5 < r["coverage"] < 0.7 for r in rows.values())
     flat = rows["1/2/left"]

@@ -170,6 +170,25 @@ def train_bag(tmp_path_factory):
 
 
 @needs_numba
+@pytest.mark.slow
+def test_a_train_run_on_two_workers_writes_the_same_bag_to_the_byte(train_bag, tmp_path):
+    """`--workers 2`: the groups of trucks run in two processes, their samples summed in the
+    parent in the serial order: the bag is the serial one's, byte for byte."""
+    import subprocess
+    import sys
+    serial, _ = train_bag
+    out = tmp_path / "bag"   # the same bag name: the file names inside are the same
+    run = subprocess.run([sys.executable, "-m", "rail_dyn", "run", str(serial.parent / "sc.yaml"),
+                          "--out", str(out), "--workers", "2"], capture_output=True, text=True,
+                         timeout=600)
+    assert run.returncode == 0, run.stderr
+    a = sorted(p.name for p in serial.iterdir())
+    assert a == sorted(p.name for p in out.iterdir())
+    for name in a:
+        assert (serial / name).read_bytes() == (out / name).read_bytes(), name
+
+
+@needs_numba
 def test_a_train_bag_has_no_topic_a_wheel_and_decodes_independently(train_bag):
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory

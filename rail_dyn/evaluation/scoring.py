@@ -52,8 +52,8 @@ class TruthWheel:
     coverage: float = math.nan
     #: per defect: the circuits it struck inside ('' none: not observable; None unknown)
     struck_in: tuple = ()
-    #: its largest contact force while between the gauge sections of one of its rail's
-    #: circuits, N (what a perfect crib circuit reads; NaN: unknown)
+    #: what its rail's crib circuits read at most of its contact force alone, N (force x
+    #: each circuit's static weight at its place: ``wheels.circuit_peak``; NaN: unknown)
     circuit_peak_n: float = math.nan
 
 

@@ -37,8 +37,8 @@ class ScenarioWheel:
     #: per defect: the circuits inside whose gauge span it struck ('' for none: not
     #: observable at this site; None for a distributed defect, or not computed)
     struck_in: tuple = ()
-    #: one truck: the times (enter, leave), s, its contact point is between the gauge
-    #: sections of one of its rail's crib circuits (a train's passage computes its own)
+    #: one truck: its rail's crib circuits in time (``circuit_windows``; a train's passage
+    #: computes its own)
     circuit_windows_s: tuple = ()
     #: its contact point's chainage at travel 0, m (NaN: not known, a wheel read from a bag)
     start_m: float = math.nan
@@ -124,30 +124,32 @@ def _train_wheels(scenario) -> list[ScenarioWheel]:
 
 
 def circuit_windows(layout, rail: str, x0_m: float, speed_m_s: float) -> tuple:
-    """The times (enter, leave), s, a wheel whose contact point starts at chainage ``x0_m``
-    at t = 0 is between the gauge sections of each crib circuit of its ``rail``."""
-    return tuple(((c.gauge_from_m - x0_m) / speed_m_s, (c.gauge_to_m - x0_m) / speed_m_s)
-                 for c in layout.cribs if c.rail == rail)
+    """Each crib circuit of its ``rail`` (``SiteLayout.circuit_spans``) in time, s: when a
+    wheel whose contact point starts at chainage ``x0_m`` at t = 0 reaches it."""
+    return tuple(tuple((x - x0_m) / speed_m_s for x in span)
+                 for span in layout.circuit_spans(rail))
 
 
 def windows_to_text(windows) -> str:
-    return ";".join(f"{a:.9f}:{b:.9f}" for a, b in windows)
+    return ";".join(":".join(f"{x:.9f}" for x in w) for w in windows)
 
 
 def windows_from_text(text: str) -> tuple:
-    return tuple(tuple(float(x) for x in w.split(":")) for w in text.split(";") if w)
+    return tuple(tuple(float(x) for x in w.split(":")) for w in text.split(";")
+                 if w.count(":") == 3)
 
 
 def circuit_peak(t, force, windows) -> float:
-    """A wheel's largest contact force over the samples at which it was between the gauge
-    sections of one of its rail's circuits (what a perfect crib circuit reads of it: the
-    truth against which a detector's attribution and cross-talk are measured); NaN if it was
-    never there."""
-    t = np.asarray(t)
-    m = np.zeros(t.size, dtype=bool)
-    for a, b in windows:
-        m |= (t >= a) & (t <= b)
-    return float(np.max(np.asarray(force)[m])) if m.any() else math.nan
+    """What a crib circuit reads at most of this wheel's contact force alone: the largest
+    over the samples of force x the circuit's static weight at the wheel's place
+    (``model.site.circuit_weight``: 1 between a circuit's gauge sections, falling to 0 over
+    the element beyond each; ``windows`` its circuits in time). The truth against which a
+    detector's attribution and cross-talk are measured; NaN if it never reached one."""
+    from ..model.site import circuit_weight
+    w = circuit_weight(windows, np.asarray(t))
+    if not (w > 0).any():
+        return math.nan
+    return float(np.max(np.asarray(force)[w > 0] * w[w > 0]))
 
 
 def truck_truth(ws: list, t, force, static_loads_n) -> list:

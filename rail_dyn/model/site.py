@@ -14,6 +14,8 @@ import math
 from dataclasses import dataclass
 from typing import Mapping, Optional
 
+import numpy as np
+
 from .errors import ScenarioError
 from .schema import param
 
@@ -76,6 +78,22 @@ class SiteLayout:
     rail_mass_kg_per_m: float
     sensors: tuple
     sample_rate_hz: float = 0.0   # the acquisition's (outputs') rate; 0: not given
+    #: the rail's finite-element length, m (a load within one element outside a crib's
+    #: gauge section still reads partly on it; 0: not given, a quarter spacing)
+    element_length_m: float = 0.0
+
+    @property
+    def element_m(self) -> float:
+        return self.element_length_m or self.sleeper_spacing_m / 4
+
+    def circuit_spans(self, rail: str) -> list[tuple[float, float, float, float]]:
+        """Each crib circuit of ``rail`` as (from - h, from, to, to + h), m of chainage: a
+        static load between its gauge sections reads fully on it, one within an element
+        h beyond a section partly, as the section node's cubic shape function
+        1 - 3s^2 + 2s^3 (s: the distance over h; the model's crib operator), none beyond."""
+        h = self.element_m
+        return [(c.gauge_from_m - h, c.gauge_from_m, c.gauge_to_m, c.gauge_to_m + h)
+                for c in self.cribs if c.rail == rail]
 
     def sensor(self, name: str) -> Optional[SiteSensor]:
         return next((s for s in self.sensors if s.name == name), None)
@@ -107,6 +125,7 @@ class SiteLayout:
         out = [("site", {"sleeper_spacing_m": f"{self.sleeper_spacing_m:.17g}",
                          "rail_mass_kg_per_m": f"{self.rail_mass_kg_per_m:.17g}",
                          "sample_rate_hz": f"{self.sample_rate_hz:.17g}",
+                         "element_length_m": f"{self.element_length_m:.17g}",
                          "sensors": len(self.sensors)})]
         for s in self.sensors:  # (17 digits: the floats come back exactly)
             v = {"kind": s.kind, "rail": s.rail, "chainage_m": f"{s.chainage_m:.17g}",
@@ -155,7 +174,8 @@ def site_layout(scenario, sample_rate_hz: float = 0.0) -> SiteLayout:
                                       s.sleeper_index))
         else:
             sensors.append(SiteSensor(s.name, "rail", s.rail, s.chainage_m))
-    return SiteLayout(sp, r.mass_per_length, tuple(sensors), float(sample_rate_hz))
+    return SiteLayout(sp, r.mass_per_length, tuple(sensors), float(sample_rate_hz),
+                      sp / scenario.track.elements_per_bay)
 
 
 def site_from_values(statuses: Mapping[str, Mapping]) -> SiteLayout:
@@ -171,7 +191,20 @@ def site_from_values(statuses: Mapping[str, Mapping]) -> SiteLayout:
                                   float(v["gauge_from_m"]) if crib else None,
                                   float(v["gauge_to_m"]) if crib else None))
     return SiteLayout(float(head["sleeper_spacing_m"]), float(head["rail_mass_kg_per_m"]),
-                      tuple(sensors), float(head.get("sample_rate_hz", 0.0)))
+                      tuple(sensors), float(head.get("sample_rate_hz", 0.0)),
+                      float(head.get("element_length_m", 0.0)))
+
+
+def circuit_weight(spans, x: np.ndarray) -> np.ndarray:
+    """What a crib circuit reads of a unit static load at chainages ``x`` (m): the largest
+    over ``spans`` (``SiteLayout.circuit_spans``, or the same in time or steps)."""
+    x = np.asarray(x, dtype=float)
+    w = np.zeros(x.shape)
+    for p, a, b, q in spans:
+        s = np.where(x < a, (a - x) / (a - p), np.where(x > b, (x - b) / (q - b), 0.0))
+        here = np.where(s < 1.0, 1.0 - 3.0 * s**2 + 2.0 * s**3, 0.0)
+        w = np.maximum(w, here)
+    return w
 
 
 def _default_site() -> SiteLayout:

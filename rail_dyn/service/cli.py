@@ -118,8 +118,14 @@ def cmd_run(args) -> int:
     if est.cpu_s > 60:
         print(f"  {est.line(record=args.out is not None)}", file=sys.stderr, flush=True)
     bag = BagWriter(args.out) if args.out else None  # refuses an existing one before set-up
+    if args.workers < 1:
+        raise RailDynError(f"--workers: got {args.workers}; allowed: >= 1")
+    if args.workers > 1 and sc.train is None:
+        raise RailDynError(f"--workers: got {args.workers}; allowed: 1 for one truck (its run "
+                           f"is one simulation; a train's groups of trucks run in parallel)")
+    extra = {"workers": args.workers} if sc.train is not None else {}
     svc = service_for(sc, namespace=args.namespace, output_rate_hz=args.rate,
-                      wall_clock_diagnostics=args.wall_clock_diagnostics)
+                      wall_clock_diagnostics=args.wall_clock_diagnostics, **extra)
     sinks = []
     if bag is not None:
         sinks.append(bag)
@@ -732,6 +738,9 @@ def build_parser() -> argparse.ArgumentParser:
                        "topics into a rosbag2 (MCAP) bag")
     _scenario_args(s)
     s.add_argument("--out", metavar="BAG_DIR", help="new bag directory (record)")
+    s.add_argument("--workers", type=int, default=1, metavar="N",
+                   help="a train: run its groups of trucks in N processes (default 1); the "
+                        "bag is the same to the byte")
     s.add_argument("--transport", choices=("none", "dds"), default="none",
                    help="dds: also publish live as ROS 2 topics over Cyclone DDS")
     s.add_argument("--namespace", default="rail_dyn", help="topic namespace (default rail_dyn)")

@@ -54,9 +54,10 @@ class TrainService:
     def __init__(self, scenario: Scenario, *, namespace: str = "rail_dyn",
                  output_rate_hz: float = 10_000.0, diagnostics_period_s: float = 0.01,
                  wall_clock_diagnostics: bool = True, encoders: bool = True,
-                 source: Optional[str] = None):
+                 source: Optional[str] = None, workers: int = 1):
         """``encoders``: False for a passage read in memory (campaigns): no topics, no
-        message encoders (``run`` then cannot publish)."""
+        message encoders (``run`` then cannot publish). ``workers``: processes that run the
+        groups of trucks (``stepping/parallel_groups.py``; the same messages to the bit)."""
         if scenario.train is None:
             raise ScenarioError("train: got null; TrainService runs a scenario with a train")
         if not (output_rate_hz > 0 and math.isfinite(output_rate_hz)):
@@ -67,6 +68,9 @@ class TrainService:
         if not (diagnostics_period_s > 0 and math.isfinite(diagnostics_period_s)):
             raise ScenarioError(f"diagnostics_period_s: got {diagnostics_period_s!r}; "
                                 f"allowed: > 0")
+        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+            raise ScenarioError(f"workers: got {workers!r}; allowed: an integer >= 1")
+        self.workers = workers
         self.scenario = scenario
         self.train = scenario.load_train()
         self.every = max(1, math.floor(1.0 / (output_rate_hz * scenario.dt)))
@@ -255,7 +259,7 @@ class TrainService:
         try:
             write(T[TRUTH_DEFECTS], wheel_defects_message(self.scenario, last_ns), last_ns)
             write(T[SITE], site_message(self.scenario, last_ns, self.every), last_ns)
-            for kind, item in self.passage.stream(progress=progress):
+            for kind, item in self.passage.stream(progress=progress, workers=self.workers):
                 if kind == "group":
                     g, truths = item
                     self.truths += truths

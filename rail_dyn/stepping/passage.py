@@ -38,6 +38,7 @@ from ..model.contact import half_window
 from ..model.defects import WHEEL_DEFECTS
 from ..model.passage_plan import Group, PassagePlan, group_reach, plan_train, wheel_key
 from ..model.scenario import Scenario
+from ..model.site import circuit_weight
 from .simulation import Simulation
 from .site_statics import SiteInfluence
 
@@ -57,9 +58,9 @@ class WheelTruth:
     peak_time_s: float
     enter_s: float        # the wheel's contact point enters the zone
     leave_s: float
-    #: largest contact force at an output sample at which its contact point was between the
-    #: gauge sections of one of its rail's crib circuits (NaN: never; what a perfect crib
-    #: circuit reads of it)
+    #: what its rail's crib circuits read at most of its contact force alone, at the output
+    #: samples (force x a circuit's static weight at its place: evaluation.wheels.circuit_peak;
+    #: NaN: it never reached one)
     circuit_peak_n: float = math.nan
 
     @property
@@ -201,27 +202,23 @@ class Passage(PassagePlan):
                 later = inside & (fmax > sampled)
                 sampled[later] = fmax[later]
                 at[later] = blk["step"][j[later]] + k0
-                for i, (lo, hi) in enumerate(spans):
-                    st = blk["step"][:, None]
-                    m = ((st >= lo) & (st <= hi)).any(1)
-                    if m.any():
-                        circuit[i] = max(circuit[i], float(f[m, i].max()))
+                for i, sp in enumerate(spans):
+                    w = circuit_weight(sp, blk["step"])
+                    if (w > 0).any():
+                        circuit[i] = max(circuit[i], float((f[:, i] * w).max()))
                 yield self._globalise(blk, k0, keys), None
             better = inside & (sim.peak_force > peak)
             peak[better] = sim.peak_force[better]
         yield None, self._truths(g, sim, zs, peak, at, circuit)
 
     def _circuit_steps(self, g: Group, sim: Simulation) -> list:
-        """Per wheel of the group, (from, to) arrays of the local steps at which its contact
-        point is between the gauge sections of each crib circuit of its rail."""
+        """Per wheel of the group, its rail's crib circuits (``SiteLayout.circuit_spans``) in
+        the group's local steps."""
         V, dt = self.scenario.speed, self.dt
         x0 = sim.scenario.vehicle_start_m + np.asarray(sim.system.vehicle.x_offset)
-        out = []
-        for i, (_, _, side) in enumerate(g.wheels):
-            cribs = [c for c in self.site_layout.cribs if c.rail == side]
-            out.append((np.array([(c.gauge_from_m - x0[i]) / (V * dt) for c in cribs]),
-                        np.array([(c.gauge_to_m - x0[i]) / (V * dt) for c in cribs])))
-        return out
+        return [[tuple((x - x0[i]) / (V * dt) for x in span)
+                 for span in self.site_layout.circuit_spans(side)]
+                for i, (_, _, side) in enumerate(g.wheels)]
 
     @cached_property
     def site_layout(self):
@@ -250,26 +247,36 @@ class Passage(PassagePlan):
         return out
 
     def stream(self, progress: Optional[Callable[[float], None]] = None,
-               keys: Optional[set] = None) -> Iterator[tuple]:
+               keys: Optional[set] = None, workers: int = 1) -> Iterator[tuple]:
         """The site's samples in time order. Yields ("samples", block): every output step
         from the run's start to its end, ``step``, ``t``, the sensors' readings summed over
         the groups (``sensor.*``; a group not simulated at a step adds its quasi-static
         reading) and ``truth``: (group, sample indices into the block, contact forces (k, w))
         for each group simulated there; and ("group", (Group, [WheelTruth])) once a group has
-        passed the site, after the samples up to its end."""
+        passed the site, after the samples up to its end.
+
+        ``workers`` > 1: the groups run in that many worker processes
+        (``parallel_groups.py``), their samples summed here in the same order as one
+        process sums them, so the stream is the same to the last bit."""
         buf = _SiteBuffer(self.first_step, self.every)
         total = sum(self.counts)
         done = 0
-        for gi, g in enumerate(self.groups):
-            for blk, truths in self.run_group(g, keys=keys):
+        if workers > 1:
+            from .parallel_groups import group_results
+            results = group_results(self, keys, workers)
+        else:
+            results = (self.run_group(g, keys=keys) for g in self.groups)
+        for gi, (g, items) in enumerate(zip(self.groups, results)):
+            for blk, truths in items:
                 if blk is not None:
                     buf.add(g.index, blk)
                     continue
                 done += self.counts[gi]
                 if progress is not None:
                     progress(done / total)
-                # later groups start later: everything before the next one's start is final
-                limit = (self.starts[gi + 1] if gi + 1 < len(self.groups)
+                # no later group starts before the earliest later start: what lies before it
+                # is final
+                limit = (min(self.starts[gi + 1:]) if gi + 1 < len(self.groups)
                          else self.steps + self.every)
                 out = buf.take(limit, self.dt)
                 if out is not None:
@@ -277,6 +284,11 @@ class Passage(PassagePlan):
                         out[k] = out[k] + v if k in out else v
                     yield "samples", out
                 yield "group", (g, truths)
+
+    def plan(self) -> "Passage":
+        """This passage's plan alone, without what it has computed and cached (to send to a
+        worker process)."""
+        return Passage(**{f.name: getattr(self, f.name) for f in fields(PassagePlan)})
 
 
 class _SiteBuffer:

@@ -52,16 +52,17 @@ class DetectorParams:
     min_pulse_s: float = param(0.0025, gt=0, unit="s", doc="shorter pulses are not wheels "
                                "(impact waves running along the rail); a wheel takes ~4 ms to "
                                "cross a crib even at 400 km/h")
-    window: str = param("gauge", choices=("gauge", "pulse"),
-                        doc="where a wheel's load is read on each crib: 'gauge', only while "
-                            "the wheel is between the crib's two gauge sections, the times "
-                            "from the site's gauge chainages and the wheel's fitted passage "
-                            "(its speed and timing over all cribs); 'pulse', anywhere in the "
-                            "crib's load pulse, which also takes in waves from a neighbouring "
-                            "wheel's impact as the wheel enters or leaves",
-                        source="measured on a 3-car loaded train with an 80 mm flat: a "
-                               "round neighbour read +3.2 % over its own in-circuit force "
-                               "with 'pulse', within 0.3 % with 'gauge' (docs/sites.md)")
+    window: str = param("pulse", choices=("pulse", "gauge"),
+                        doc="where a wheel's load is read on each crib, along the wheel's "
+                            "line on the site (its pulses on every crib, its speed and "
+                            "timing): 'pulse', over its whole load pulse there; 'gauge', only "
+                            "while it is between the crib's two gauge sections",
+                        source="measured over 120 passages with 50/80 mm flats "
+                               "(docs/sites.md): against what the circuits read of each "
+                               "wheel's own force, 'pulse' +0.4 +- 1.7 % on sound wheels, "
+                               "'gauge' -1.8 +- 7.2 % (it misses the wheel's load just beyond "
+                               "a gauge section) and a PoD of 35/60 condemnable flats "
+                               "against 45/60")
 
     def check(self, path: str) -> None:
         from ..model.errors import ScenarioError
@@ -164,7 +165,7 @@ def detect_impacts(t: np.ndarray, crib_load: np.ndarray, names: Sequence[str],
         side = "left" if name.endswith("left") else "right"
         sides[side].append((chainage[c], pulses(t, p.gain * load[:, c], p.presence_n,
                                                 p.merge_gap_s, p.min_pulse_s), c))
-    gauged = gauge_spans is not None and p.window == "gauge"
+    gauged = gauge_spans is not None and p.window == "gauge"  # else the pulses
     out = []
     for side, cribs in sides.items():
         if not cribs:
@@ -172,11 +173,7 @@ def detect_impacts(t: np.ndarray, crib_load: np.ndarray, names: Sequence[str],
         cribs.sort(key=lambda c: c[0])
         x = np.array([c[0] for c in cribs])
         cols = [c[2] for c in cribs]
-        if gauged:
-            wheels = _wheel_tracks([pl for _, pl, _ in cribs], x)
-        else:  # the k-th pulse on every crib is the k-th wheel
-            n = min(len(pl) for _, pl, _ in cribs)
-            wheels = [[pl[w] for _, pl, _ in cribs] for w in range(n)]
+        wheels = _wheel_tracks([pl for _, pl, _ in cribs], x)
         for w, track in enumerate(wheels):
             have = [k for k, pu in enumerate(track) if pu is not None]
             peaks = np.array([track[k][1] if k in have else np.nan for k in range(len(x))])
@@ -248,10 +245,9 @@ def _wheel_tracks(per_crib: list, x: np.ndarray) -> list[list]:
 def _in_gauge(t, load, cols, spans, centres, xc, x, v, peaks, plateaus, times) -> None:
     """Each crib's peak, plateau and peak time (updated in place) read only while the wheel
     is between the crib's gauge sections: its passage fitted over its pulses (centres at
-    chainages ``xc``, speed ``v`` m/s, the median time offset), so a wave that loads a crib
-    as the wheel enters or leaves it (a neighbour's impact) is not taken for the wheel's
-    load, and a crib where the wheel left no pulse (a flat unloading it) is read too. A
-    crib whose window holds no sample keeps its pulse's values (NaN where none)."""
+    chainages ``xc``, speed ``v`` m/s, the median time offset); a crib where the wheel left
+    no pulse (a flat unloading it) is read too. A crib whose window holds no sample keeps
+    its pulse's values (NaN where none)."""
     t0 = float(np.median(centres - xc / v))      # the wheel at chainage 0
     for k, c in enumerate(cols):
         a, b = spans[c]
