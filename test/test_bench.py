@@ -62,3 +62,6 @@ def test_train_bench_gives_a_car_in_yardsticks_of_the_same_run(tmp_path):
     assert before > 0 and after > 0 and ratio == pytest.approx(per_car / base, rel=0.02)
     row = [ln for ln in md.read_text().splitlines() if ln.startswith("| 1 | 8 | 2 |")]
     assert len(row) == 1 and f"| {ratio:.2f} |" in row[0], md.read_text()
+    # and the same train on two worker processes, its wall time against the serial run's
+    par = float(re.search(r"on 2 workers: wall +[0-9.]+ s = ([0-9.]+)x", p.stdout).group(1))
+    assert par > 0 and f"| {par:.2f} (N = 2) |" in row[0], (p.stdout, row[0])

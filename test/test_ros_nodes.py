@@ -469,9 +469,10 @@ def test_console_scripts_are_prefixed():
 
 @pytest.mark.slow
 def test_the_rclpy_simulator_runs_a_train_as_rail_dyn_run_does(tmp_path):
-    """Issue 12: the rclpy simulator node runs a train scenario; its bag carries the same
-    wayside and truth messages as `rail-dyn run`'s (byte for byte), and `rail-dyn detect`
-    names every wheel car/axle/side on it."""
+    """The rclpy simulator node runs a train scenario, its groups on two worker processes
+    (workers:=2); its bag carries the same wayside and truth messages as the serial
+    `rail-dyn run`'s (byte for byte), and `rail-dyn detect` names every wheel car/axle/side
+    on it."""
     (tmp_path / "one.yaml").write_text(
         "cars:\n  - {type: coal_286k, load: loaded}\ndefects:\n  - {car: 1, axle: 2, "
         "side: right, type: wheel_flat, length_m: 0.05, shape: fresh, first_contact_m: 1.0}\n")
@@ -485,7 +486,7 @@ def test_the_rclpy_simulator_runs_a_train_as_rail_dyn_run_does(tmp_path):
     # outputs at 2.5 kHz, not 10: the node publishes and the live detector decodes a quarter
     # of the messages (this test is about a train, not the rate; 40 s less)
     sim = simulator("/rail_dyn", f"scenario:={sc}", f"record_bag:={node_bag}",
-                    "output_rate_hz:=2500.0")
+                    "output_rate_hz:=2500.0", "workers:=2")
     lines = Lines(sim)
     _finish(sim, timeout=300)
     assert sim.returncode == 0, lines.text()

@@ -49,6 +49,8 @@ NODE_PARAMS = (
               "that has not advanced for this long (wall clock), with a warning",
               lower=0.1, upper=3600.0),
     ParamSpec("record_bag", "", "string", "bag directory to record to; empty: no bag"),
+    ParamSpec("workers", 1, "integer", "a train: processes that run its groups of trucks (the "
+              "same messages to the bit as one); one truck: 1", lower=1, upper=256),
     ParamSpec("match_wait_s", 5.0, "double", "before the first sample, wait up to this long "
               "for the subscribers already in the graph to match the publishers (and the graph "
               "to be still for 1 s), so that they get the run from its first sample (volatile "

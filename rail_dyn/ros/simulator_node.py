@@ -19,7 +19,7 @@ from rcl_interfaces.msg import SetParametersResult
 
 from msg_adapters.bag import BagWriter
 
-from ..model.errors import RailDynError
+from ..model.errors import RailDynError, ScenarioError
 from ..model.scenario import load_scenario
 from ..service.sim_service import StopOnSignal, service_topics
 from ..service.train_service import service_for
@@ -90,6 +90,11 @@ class SimulatorNode(Node):
         self.flow = node_values["flow"]
         self.match_wait_s = node_values["match_wait_s"]
         self.min_subscribers = int(node_values["min_subscribers"])
+        workers = int(node_values["workers"])
+        if workers > 1 and self.scenario.train is None:
+            raise ScenarioError(f"workers: got {workers}; allowed: 1 for one truck (its run "
+                                f"is one simulation; a train's groups run in parallel)")
+        extra = {"workers": workers} if self.scenario.train is not None else {}
         if self.bag_dir:
             self.bag = BagWriter(self.bag_dir)  # refuses an existing directory, before set-up
         else:
@@ -101,7 +106,7 @@ class SimulatorNode(Node):
         self.names = self.sink.published_names()
         self.service = service_for(self.scenario, namespace=self.get_namespace(),
                                    output_rate_hz=node_values["output_rate_hz"],
-                                   source=self.get_fully_qualified_name())
+                                   source=self.get_fully_qualified_name(), **extra)
         self.gate = Gate(self, self.get_namespace(), self.service.every * self.scenario.dt_ns,
                          flow=self.flow, timeout_s=node_values["lockstep_timeout_s"])
         log = self.get_logger()

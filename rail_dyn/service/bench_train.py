@@ -58,7 +58,10 @@ def _baseline_s(tmp: Path, warm: bool = True) -> float:
     return cpu
 
 
-def run_train_bench(cars_list=(10, 30, 100), say=print) -> list[dict]:
+def run_train_bench(cars_list=(10, 30, 100), say=print, workers: int = 2) -> list[dict]:
+    """Each train run serially, then (``workers`` > 1) on that many worker processes:
+    its wall time against the serial run's just before it (the parallel run's CPU is spread
+    over processes, so wall time is its measure; the bags are the same to the byte)."""
     from msg_adapters.bag import BagWriter
 
     from .train_service import TrainService
@@ -90,6 +93,17 @@ def run_train_bench(cars_list=(10, 30, 100), say=print) -> list[dict]:
                 f"bag {row['bag_mb']:6.0f} MB  (yardstick after it {after:.2f} s)")
             for p in (tmp / f"bag_{cars}").iterdir():
                 p.unlink()
+            if workers > 1:
+                w0 = time.perf_counter()
+                svc = TrainService(sc, wall_clock_diagnostics=False, workers=workers)
+                svc.run([BagWriter(tmp / f"bag_{cars}_w")])
+                pwall = time.perf_counter() - w0
+                row.update(workers=workers, parallel_wall_s=pwall,
+                           parallel_wall_ratio=pwall / wall)
+                say(f"  {cars:4d} cars on {workers} workers: wall {pwall:7.1f} s = "
+                    f"{pwall / wall:.2f}x the serial run's")
+                for p in (tmp / f"bag_{cars}_w").iterdir():
+                    p.unlink()
     return rows
 
 
@@ -100,11 +114,14 @@ def markdown_train(rows: list[dict], pinned: str) -> str:
              f"wayside_wheel_flat passage to a bag in the same run, the mean of its runs "
              f"before and after the train ({rows[0]['baseline_cpu_s']:.2f} s for the first)."
              if rows else "", "",
-             "| cars | wheels | groups | steps | messages | CPU s | s/car | car / yardstick "
-             "| bag MB |",
-             "|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+             "| cars | wheels | groups | steps | messages | CPU s | wall s | s/car | "
+             "car / yardstick | bag MB | wall on N workers / serial |",
+             "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
+        par = (f"{r['parallel_wall_ratio']:.2f} (N = {r['workers']})"
+               if "parallel_wall_ratio" in r else "-")
         lines.append(f"| {r['cars']} | {r['wheels']} | {r['groups']} | {r['steps']:,} | "
-                     f"{r['messages']:,} | {r['cpu_s']:.1f} | {r['cpu_per_car_s']:.2f} | "
-                     f"{r['car_in_baselines']:.2f} | {r['bag_mb']:.0f} |")
+                     f"{r['messages']:,} | {r['cpu_s']:.1f} | {r['wall_s']:.1f} | "
+                     f"{r['cpu_per_car_s']:.2f} | {r['car_in_baselines']:.2f} | "
+                     f"{r['bag_mb']:.0f} | {par} |")
     return "\n".join(lines) + "\n"

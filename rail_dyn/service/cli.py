@@ -556,9 +556,11 @@ def cmd_bench(args) -> int:
     if args.train:
         from .bench_train import markdown_train, run_train_bench
         cars = _counts("--train", args.train, 1, 1000, "car counts", "10,30,100")
+        import os
+        workers = min(2, os.cpu_count() or 1)
         print(f"train benchmark, unit trains of {args.train} loaded 286k cars at 100 km/h to a "
-              f"bag, {pinned}, CPU time")
-        rows = run_train_bench(cars)
+              f"bag, {pinned}, CPU time; then each on {workers} worker processes, wall time")
+        rows = run_train_bench(cars, workers=workers)
         if args.markdown:
             Path(args.markdown).write_text(markdown_train(rows, pinned))
             print(f"  wrote {args.markdown}")
