@@ -302,6 +302,16 @@ class IntegratorParams:
                                 source="assumption: average acceleration, unconditionally stable")
     newmark_gamma: float = param(0.5, ge=0.5, le=1.0, unit="-", doc="Newmark gamma",
                                  source="assumption: no numerical damping")
+    dt_rule: str = param(
+        "paper", choices=("paper", "accuracy"),
+        doc="the time step where dt_s is null: 'paper', dt = 1e-5 s x 54 / V (the paper's "
+            "rule); 'accuracy', twice it (ACCURACY_STEP_FACTOR), the largest whole multiple "
+            "that keeps the contact-force peaks within 0.5 %, the crib forces' band below "
+            "2 kHz within 2 % RMS and their unfiltered peaks within 2 % of a converged "
+            "reference, 40-250 km/h, round wheels and flats of 20-100 mm; it keeps the 10 kHz "
+            "output times. Crib and rail accelerations are not converged at either step "
+            "(docs/validation.md). Both at most the contact's stability limit",
+        source="convergence study, docs/validation.md (time step)")
     contact_predictor: bool = param(True, doc="evaluate the contact at the Newmark-predicted "
                                     "positions of the step's end (true) or at the step's start "
                                     "(false, as the paper's flow chart)",

@@ -43,6 +43,10 @@ V0_KMH = 54.0
 MAX_FLAT_LENGTH_M = 0.2
 
 
+#: integrator.dt_rule 'accuracy': this many times the paper's step (docs/validation.md)
+ACCURACY_STEP_FACTOR = 2
+
+
 def default_dt(speed_kmh: float) -> float:
     """dt = dt0 * 54 / V: shorter steps at higher speed, as the paper's text says (eq. 10 as
     printed, dt0 * V / 54, contradicts its own sentence; see model notes)."""
@@ -83,7 +87,8 @@ class Scenario:
     speed_kmh: float = param(54.0, gt=0, le=500, unit="km/h", doc="vehicle speed V")
     distance_m: float = param(3.0, gt=0, le=1e5, unit="m", doc="travel to simulate")
     dt_s: Optional[float] = param(None, gt=0, le=1e-4, unit="s", doc="time step; null: "
-                                  "1e-5 x 54 / V[km/h]", source="paper section 3, eq. 10")
+                                  "integrator.dt_rule's (the paper's 1e-5 x 54 / V[km/h] by "
+                                  "default)", source="paper section 3, eq. 10")
     vehicle_start_m: float = param(0.0, unit="m", doc="chainage of the leading wheelset at t=0 "
                                    "(sleeper 0 is at chainage 0)")
     vehicle: VehicleParams = param(default_factory=VehicleParams, doc="vehicle")
@@ -131,11 +136,17 @@ class Scenario:
     @property
     def dt(self) -> float:
         """Time step (s), rounded to a whole nanosecond so that time = step x dt is exact.
-        Default: the paper's rule, at most the contact's stability limit
-        (``contact.step_limit_s``, which the rule exceeds only below about 9 km/h)."""
+        Default: ``integrator.dt_rule``'s (the paper's rule, or ACCURACY_STEP_FACTOR times
+        it), at most the contact's stability limit (``contact.step_limit_s``, which the
+        paper's rule exceeds only below about 9 km/h)."""
         dt = (self.dt_s if self.dt_s is not None
-              else min(default_dt(self.speed_kmh), self._step_limit_s()))
+              else min(self.rule_dt(), self._step_limit_s()))
         return max(1, round(dt * 1e9)) * 1e-9
+
+    def rule_dt(self) -> float:
+        """The step ``integrator.dt_rule`` gives at this speed, before the stability limit."""
+        k = ACCURACY_STEP_FACTOR if self.integrator.dt_rule == "accuracy" else 1
+        return k * default_dt(self.speed_kmh)
 
     @property
     def dt_ns(self) -> int:
@@ -211,8 +222,8 @@ class Scenario:
                 f"The wheel/rail contact is explicit between steps: beyond "
                 f"{DT_CONTACT_FRACTION:g}/omega_c (omega_c = sqrt(Hertz stiffness / rail element "
                 f"mass) = {DT_CONTACT_FRACTION / limit:.4g} rad/s) the forces are wrong and then "
-                f"grow without bound; null gives the paper's rule (here "
-                f"{min(default_dt(self.speed_kmh), limit):.3g} s)")
+                f"grow without bound; null gives integrator.dt_rule's step (here "
+                f"{min(self.rule_dt(), limit):.3g} s)")
         lo = self.vehicle_start_m - self.vehicle.truck_wheelbase_m - 1.0
         hi = self.vehicle_start_m + self.distance_m + 1.0
         taken: dict = {}
