@@ -824,8 +824,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_bench)
     s = sub.add_parser("campaign", help="sweep a scenario's parameters on Dask: cases -> a "
                        "Parquet dataset, one row a wheel passage, resumable")
+    from .campaign import builtin_campaigns
     s.add_argument("spec", metavar="SPEC", help="a campaign YAML or a built-in "
-                   "(flat_speed_sweep, detector_calibration, detector_comparison)")
+                   f"({', '.join(builtin_campaigns())})")
     s.add_argument("--out", required=True, metavar="DIR")
     s.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler "
                    "(tcp://host:8786); default: a LocalCluster here")
