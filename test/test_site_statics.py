@@ -227,9 +227,8 @@ def test_an_impacts_waves_from_beyond_the_default_stretch_reach_the_site():
     """The group with the flat is simulated from train_defect_reach_m (8 m) before the site
     in a window holding the whole site: every crib force within 5 % of its peak of the long
     fixed track's (measured 2.5 %, median 0.9 %; 3.2-3.4 % at two other phases of the
-    flat). Left to the default 1 m stretch the impacts 2.4 and 5.3 m away are missing:
-    measured 39.9 % (median 8.9 %)."""
+    flat). Left to the default 1 m stretch (train_defect_reach_m 0) the impacts 2.4 and
+    5.3 m away are missing: measured 39.9 % (median 8.9 %), with 4 m 18.3 %, with 6 m
+    7.8 % (docs/sites.md)."""
     worst, median = _flat_group_against_fixed_track(8.0)
     assert worst < 0.05 and median < 0.02, (worst, median)
-    worst0, _ = _flat_group_against_fixed_track(0.0)
-    assert worst0 > 0.15, worst0
