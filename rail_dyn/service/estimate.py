@@ -20,7 +20,10 @@ __all__ = ["Estimate", "run_estimate", "LONG_RUN_CPU_S", "MAX_CAMPAIGN_CASES", "
 
 START_S = 5.0
 TRUCK_STEP_S = 1.7e-4     # one truck: the full vehicle/track model a step, with its outputs
-TRAIN_STEP_S = 4.5e-5     # a train: a group's simulated step (the modal site model)
+#: a train: a group's simulated step (the modal site model), its messages and bag included:
+#: unit_train_100 took 552 s of CPU for 9.74 M group steps on 2026-12-20, 41 % of them in
+#: the longer windows of the groups with a flat or shelling
+TRAIN_STEP_S = 5.6e-5
 #: a campaign case of one truck, in memory (no message encoding, no bag): site_layout_study,
 #: 120 cases of 70,667 steps in 302 s on 2 workers beside other load: 7e-5 s a step at most
 CASE_STEP_S = 7e-5
