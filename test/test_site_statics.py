@@ -82,6 +82,41 @@ def _one_car(sc):
     return sc, plan_passage(sc, train, 18)
 
 
+def _group_and_fixed_track(sc, p, g, keys, before_m: float):
+    """Group g of passage p as the site reads it (simulated over its stretch, quasi-static
+    beyond) and the same truck on one long fixed track from ``before_m`` before the site
+    to 3 m past it (rolling start there too), on the same output steps: (steps, the
+    group's readings, the fixed track's, the samples to compare: from 1 m after the
+    fixed track's start on)."""
+    lo, hi = p.site
+    sim_steps, sim_vals = [], {k: [] for k in keys}
+    for blk, _ in p.run_group(g, keys=keys):
+        if blk is not None:
+            sim_steps.append(blk["step"])
+            for k in keys:
+                sim_vals[k].append(blk[k])
+    sim_steps = np.concatenate(sim_steps)
+    x0 = sc.vehicle_start_m + g.lead_m                       # leading axle at step 0
+    step_m = sc.speed * sc.dt
+    k_a = int(np.ceil((lo - before_m - x0) / step_m / p.every)) * p.every
+    k_b = int(np.floor((hi + 3.0 + g.span_m - x0) / step_m / p.every)) * p.every
+    steps = np.arange(k_a, k_b + 1, p.every)
+    got = p.quasi_static(steps, keys, groups=[g])
+    idx = np.searchsorted(steps, sim_steps)
+    ok = (idx < steps.size) & (steps[np.minimum(idx, steps.size - 1)] == sim_steps)
+    for k in keys:
+        got[k][idx[ok]] += np.concatenate(sim_vals[k])[ok]
+    # the long fixed track: the same truck from the same place, rolling, no cuts
+    fixed = replace(sc, train=None, track=replace(sc.track, mode="fixed"),
+                    vehicle_start_m=x0 + steps[0] * step_m,
+                    distance_m=(steps[-1] - steps[0]) * step_m + 1e-6,
+                    integrator=replace(sc.integrator, start_state="rolling"))
+    ref = Simulation(fixed, g.placements, roll_offset_m=steps[0] * step_m).record(
+        int(steps[-1] - steps[0]), p.every, ("sensors",))
+    cmp = (steps[1:] - steps[0]) * step_m >= 1.0
+    return steps, got, ref, cmp
+
+
 @needs_numba
 def test_the_sum_does_not_step_where_a_group_starts_or_ends():
     """A 1-car train (two lone trucks): where a group's simulation takes over from its
@@ -135,36 +170,10 @@ def test_a_group_reads_at_the_site_what_one_long_fixed_track_reads():
     sc = load_scenario("unit_train_100", {"vehicle_start_m": -3.0, "distance_m": 1e5})
     sc, p = _one_car(sc)
     g = p.groups[0]
-    lo, hi = p.site
     keys = {f"sensor.{s.name}.{q}" for s in sc.sensors
             for q in ("force", "displacement")} & set(f for f, _, _ in p.influence.fields)
-    # the group alone: its simulated samples and its quasi-static reading
-    sim_steps, sim_vals = [], {k: [] for k in keys}
-    for blk, _ in p.run_group(g, keys=keys):
-        if blk is not None:
-            sim_steps.append(blk["step"])
-            for k in keys:
-                sim_vals[k].append(blk[k])
-    sim_steps = np.concatenate(sim_steps)
-    x0 = sc.vehicle_start_m + g.lead_m                       # leading axle at step 0
-    step_m = sc.speed * sc.dt
-    k_a = int(np.ceil((lo - 3.0 - x0) / step_m / p.every)) * p.every
-    k_b = int(np.floor((hi + 3.0 + g.span_m - x0) / step_m / p.every)) * p.every
-    steps = np.arange(k_a, k_b + 1, p.every)
-    got = p.quasi_static(steps, keys, groups=[g])
-    idx = np.searchsorted(steps, sim_steps)
-    ok = (idx < steps.size) & (steps[np.minimum(idx, steps.size - 1)] == sim_steps)
-    for k in keys:
-        got[k][idx[ok]] += np.concatenate(sim_vals[k])[ok]
-    # the long fixed track: the same truck from the same place, rolling, no cuts
-    fixed = replace(sc, train=None, track=replace(sc.track, mode="fixed"),
-                    vehicle_start_m=x0 + steps[0] * step_m,
-                    distance_m=(steps[-1] - steps[0]) * step_m + 1e-6,
-                    integrator=replace(sc.integrator, start_state="rolling"))
-    ref = Simulation(fixed, g.placements, roll_offset_m=steps[0] * step_m).record(
-        int(steps[-1] - steps[0]), p.every, ("sensors",))
+    steps, got, ref, cmp = _group_and_fixed_track(sc, p, g, keys, before_m=3.0)
     assert ref["step"].size == steps.size - 1
-    cmp = (steps[1:] - steps[0]) * step_m >= 1.0              # 2 m before the site on
     worst = {}
     for k in keys:
         a = ref[k].reshape(ref[k].shape[0], -1)[cmp]
@@ -190,32 +199,8 @@ def _flat_group_against_fixed_track(reach_m: float) -> tuple[float, float]:
     sc = replace(sc, distance_m=p.travel(p.steps) + 0.01)
     p = plan_passage(sc, train, 18)
     g = p.groups[0]
-    lo, hi = p.site
     keys = {f"sensor.{s.name}.force" for s in sc.sensors if s.kind == "crib"}
-    sim_steps, sim_vals = [], {k: [] for k in keys}
-    for blk, _ in p.run_group(g, keys=keys):
-        if blk is not None:
-            sim_steps.append(blk["step"])
-            for k in keys:
-                sim_vals[k].append(blk[k])
-    sim_steps = np.concatenate(sim_steps)
-    x0 = sc.vehicle_start_m + g.lead_m
-    step_m = sc.speed * sc.dt
-    k_a = int(np.ceil((lo - 9.0 - x0) / step_m / p.every)) * p.every
-    k_b = int(np.floor((hi + 3.0 + g.span_m - x0) / step_m / p.every)) * p.every
-    steps = np.arange(k_a, k_b + 1, p.every)
-    got = p.quasi_static(steps, keys, groups=[g])
-    idx = np.searchsorted(steps, sim_steps)
-    ok = (idx < steps.size) & (steps[np.minimum(idx, steps.size - 1)] == sim_steps)
-    for k in keys:
-        got[k][idx[ok]] += np.concatenate(sim_vals[k])[ok]
-    fixed = replace(sc, train=None, track=replace(sc.track, mode="fixed"),
-                    vehicle_start_m=x0 + steps[0] * step_m,
-                    distance_m=(steps[-1] - steps[0]) * step_m + 1e-6,
-                    integrator=replace(sc.integrator, start_state="rolling"))
-    ref = Simulation(fixed, g.placements, roll_offset_m=steps[0] * step_m).record(
-        int(steps[-1] - steps[0]), p.every, ("sensors",))
-    cmp = (steps[1:] - steps[0]) * step_m >= 1.0
+    _, got, ref, cmp = _group_and_fixed_track(sc, p, g, keys, before_m=9.0)
     err = [float(np.abs(ref[k][cmp] - got[k][1:][cmp]).max() / np.abs(ref[k][cmp]).max())
            for k in keys]
     return max(err), float(np.median(err))
