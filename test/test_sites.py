@@ -13,7 +13,7 @@ import pytest
 from rail_dyn import load_scenario
 from rail_dyn.model.site import (DEFAULT_SITE, SITE_PRESETS, SiteLayout, SiteSensor,
                                  site_from_values, site_layout, strike_circuits,
-                                 wheel_coverage)
+                                 tread_spans, wheel_coverage)
 
 ROOT = Path(__file__).resolve().parents[1]
 C = 2 * math.pi * 0.4572   # a 36 in wheel's circumference, m
@@ -248,3 +248,37 @@ def test_a_trains_in_circuit_truth_equals_its_contact_forces_over_the_gauges(tmp
     flat = rows["1/2/left"]
     assert flat["defect_observable"] is not None, flat
     assert rows["1/1/left"]["defect_observable"] is None
+
+
+def test_tread_spans_split_at_a_whole_turn_that_rounds_below_itself():
+    """A crib span that crosses the 7th whole turn of the wheel at x0 = -19.3201 m: the
+    turn's end k C divided by C rounds to just below k, which once split the span at the
+    same point for ever (a train's coverage ran out of memory). Now it ends, and the tread
+    it covers equals a count on a 0.1 mm grid of the tread."""
+    lay, x0 = DEFAULT_SITE, -19.320105983239554
+    spans = tread_spans(lay, "left", x0, 60.0, C)
+    assert 0 < len(spans) <= 12   # 6 circuits, each split at most once
+    grid = np.zeros(int(C / 1e-4) + 1, dtype=bool)
+    for c in lay.cribs:
+        if c.rail == "left":
+            x = np.arange(c.gauge_from_m, c.gauge_to_m, 1e-5)
+            grid[(((x - x0) % C) / 1e-4).astype(int)] = True
+    assert sum(b - a for a, b in spans) == pytest.approx(grid.sum() * 1e-4, abs=2e-3)
+
+
+@pytest.mark.parametrize("args, says", [
+    (["run", "short_mixed_5", "--workers", "0"], "--workers: got 0; allowed: >= 1"),
+    (["run", "wayside_wheel_flat", "--workers", "2"], "--workers: got 2; allowed: 1 for one"),
+    (["run", "short_mixed_5", "--set", "train_defect_reach_m=-1"],
+     "train_defect_reach_m: got -1; allowed"),
+    (["run", "wayside_wheel_flat", "--set", "integrator.dt_rule=fast"],
+     "integrator.dt_rule: got 'fast'; allowed: one of 'paper', 'accuracy'"),
+    (["detect", "bags/wayside_wheel_flat", "--param", "window=foo"],
+     "detector.window: got 'foo'; allowed: one of 'pulse', 'gauge'")])
+def test_the_new_options_refuse_bad_values_in_one_line(tmp_path, args, says):
+    if args[0] == "run":
+        args = args + ["--out", str(tmp_path / "bag")]
+    p = subprocess.run([sys.executable, "-m", "rail_dyn", *args], capture_output=True,
+                       text=True, cwd=ROOT, timeout=120)
+    assert p.returncode == 2 and says in p.stderr, p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1 and not (tmp_path / "bag").exists()
