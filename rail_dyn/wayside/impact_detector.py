@@ -4,8 +4,9 @@ from crib shear circuits, with AAR/FRA alarm levels. No ROS, no I/O: arrays in, 
 Principle (Battelle, US 4,701,866): load circuits over an instrumented length of at least one
 wheel circumference; each wheel's largest load is compared with set levels. A crib circuit
 reads the load on the rail between its two shear gauges, so it shows one pulse per wheel, the
-wheel's force while the wheel is in the crib and about zero otherwise. The k-th pulse on a rail's
-cribs belongs to the k-th wheel on that rail (axles in order of passage).
+wheel's force while the wheel is in the crib and about zero otherwise. A wheel's pulses lie on
+a line over the rail's cribs (crib k at t0 + x_k / v): the wheels are those lines, in order
+of passage, and a pulse on no line (an impact's wave in an empty crib) is nobody's.
 """
 
 from __future__ import annotations
@@ -176,9 +177,9 @@ def detect_impacts(t: np.ndarray, crib_load: np.ndarray, names: Sequence[str],
         wheels = _wheel_tracks([pl for _, pl, _ in cribs], x)
         for w, track in enumerate(wheels):
             have = [k for k, pu in enumerate(track) if pu is not None]
-            peaks = np.array([track[k][1] if k in have else np.nan for k in range(len(x))])
-            plateaus = np.array([track[k][2] if k in have else np.nan for k in range(len(x))])
-            times = np.array([track[k][0] if k in have else np.nan for k in range(len(x))])
+            # (time of peak, peak, plateau) a crib, NaN where the wheel left no pulse
+            times, peaks, plateaus = np.array([pu[:3] if pu is not None else (np.nan,) * 3
+                                               for pu in track]).T.copy()
             centres = np.array([track[k][3] for k in have])
             speed = _speed_kmh(centres, x[have])
             if gauged and math.isfinite(speed) and speed > 0:
