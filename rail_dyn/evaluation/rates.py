@@ -23,7 +23,7 @@ import numpy as np
 from .scoring import NO_WHEEL, is_alarm
 
 __all__ = ["wilson", "pod", "pod_by", "roc", "false_alarms", "calibration_by", "summary",
-           "campaign_figures", "by_detector", "speed_of", "size_of"]
+           "campaign_figures", "day_figures", "by_detector", "speed_of", "size_of", "binned"]
 
 
 def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
@@ -180,15 +180,94 @@ def by_detector(rows: Sequence[dict]) -> dict:
     return out
 
 
+#: beyond this many distinct values (a random axis, a day's speeds) figures are binned
+MAX_VALUES = 12
+BINS = 8
+
+
+def binned(rows: Sequence[dict], key: Callable[[dict], Optional[float]],
+           max_values: int = MAX_VALUES, bins: int = BINS) -> Callable[[dict], Optional[float]]:
+    """``key``, or where it takes more than ``max_values`` values over ``rows``, the centre of
+    its bin among ``bins`` equal ones from the smallest value to the largest."""
+    vals = sorted({v for v in map(key, rows) if v is not None and math.isfinite(v)})
+    if len(vals) <= max_values:
+        return key
+    lo, hi = vals[0], vals[-1]
+    width = (hi - lo) / bins
+
+    def centre(r):
+        v = key(r)
+        if v is None or not math.isfinite(v):
+            return None
+        i = min(bins - 1, int((v - lo) / width))
+        return round(lo + (i + 0.5) * width, 6)
+    return centre
+
+
 def campaign_figures(rows: Sequence[dict]) -> dict:
     """Per detector: the summary, PoD against speed (condemnable wheels) and against defect
-    size (every wheel with a sized defect), ROC and calibration against speed."""
+    size (every wheel with a sized defect), ROC and calibration against speed. Speeds and
+    sizes that take many values (drawn at random) are binned (:func:`binned`)."""
     out = {}
+    speed, size = binned(_wheels(rows), speed_of), binned(_wheels(rows), size_of)
     for label, rs in by_detector(rows).items():
         out[label] = {
             "summary": summary(rs),
-            "pod_vs_speed": pod_by(rs, speed_of, lambda r: r["true_condition"] == "condemnable"),
-            "pod_vs_size": pod_by(rs, size_of, lambda r: size_of(r) is not None),
+            "pod_vs_speed": pod_by(rs, speed, lambda r: r["true_condition"] == "condemnable"),
+            "pod_vs_size": pod_by(rs, size, lambda r: size_of(r) is not None),
             "roc": roc(rs),
-            "calibration_vs_speed": calibration_by(rs, speed_of)}
+            "calibration_vs_speed": calibration_by(rs, speed)}
+    return out
+
+
+def day_figures(rows: Sequence[dict]) -> dict:
+    """A traffic day's figures per detector (rows with ``traffic.*`` columns; {} without):
+    the day's totals, one entry a train in order of arrival (alarms, condemnable wheels
+    found, the worst true and read peaks), and PoD against flat length (flats only, whatever
+    their condition: a 20 mm flat is not condemnable but is what a detector may catch)."""
+    if not rows or "traffic.train_index" not in rows[0]:
+        return {}
+    out = {}
+    for label, rs in by_detector(rows).items():
+        trains: dict = {}
+        for r in rs:
+            trains.setdefault(r["traffic.train_index"], []).append(r)
+        per = []
+        for i in sorted(trains):
+            t = trains[i]
+            w = _wheels(t)
+            cond = [r for r in w if r["true_condition"] == "condemnable"]
+            true = [r["true_peak_kn"] for r in w if r.get("true_peak_kn") is not None]
+            read = [r["peak_kn"] for r in w if r.get("peak_kn") is not None]
+            per.append({"train": i + 1, "hour": t[0]["traffic.hour"],
+                        "kind": t[0]["traffic.train_kind"], "cars": t[0]["traffic.cars"],
+                        "speed_kmh": speed_of(t[0]), "wheels": len(w),
+                        "warn": sum(r["level"] == "WARN" for r in t),
+                        "error": sum(r["level"] == "ERROR" for r in t),
+                        "false_alarms": false_alarms(t)["alarms"],
+                        "condemnable": len(cond),
+                        "condemnable_found": sum(is_alarm(r["level"]) for r in cond),
+                        "worst_true_kn": max(true, default=math.nan),
+                        "worst_read_kn": max(read, default=math.nan),
+                        "cpu_s": t[0].get("run.cpu_s")})
+        flats = [r for r in _wheels(rs) if r.get("defect_kind") == "wheel_flat"]
+        length = binned(flats, size_of, max_values=6, bins=6)
+        kinds = sorted({r.get("defect_kind") for r in _wheels(rs) if r.get("defect_kind")})
+        cpu = [p["cpu_s"] for p in per if p["cpu_s"] is not None]
+        cars = sum(p["cars"] for p in per)
+        out[label] = {
+            "trains": len(per), "cars": cars, "wheels": sum(p["wheels"] for p in per),
+            "alarms": sum(p["warn"] + p["error"] for p in per),
+            "pod_condemnable": pod(r for r in _wheels(rs)
+                                   if r["true_condition"] == "condemnable"),
+            "false_alarms": false_alarms(rs),
+            "pod_by_kind": {k: pod(r for r in _wheels(rs) if r.get("defect_kind") == k)
+                            for k in kinds},
+            "pod_vs_flat_length": [
+                dict(q, struck_in_circuit=float(np.mean(
+                    [bool(r.get("defect_observable")) for r in flats
+                     if length(r) == q["value"]])))
+                for q in pod_by(flats, length, lambda r: True)],
+            "cpu_s": float(sum(cpu)), "cpu_s_per_car": float(sum(cpu)) / cars if cars else None,
+            "per_train": per}
     return out

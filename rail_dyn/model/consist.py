@@ -246,10 +246,11 @@ def _wheel_key(d: Mapping, path: str, n_cars: int) -> tuple[int, int, str]:
 def train_from_mapping(data: Mapping, name: str = "train") -> Train:
     if not isinstance(data, Mapping):
         raise ScenarioError(f"train {name!r}: expected a mapping with 'cars'")
-    unknown = set(data) - {"description", "cars", "defects", "population"}
+    unknown = set(data) - {"name", "description", "cars", "defects", "population"}
     if unknown:
         raise ScenarioError(f"train {name!r}: unknown keys {sorted(unknown)}; allowed: "
-                            f"description, cars, defects, population")
+                            f"name, description, cars, defects, population")
+    name = str(data.get("name", name))
     cars_in = data.get("cars")
     if not isinstance(cars_in, list) or not cars_in:
         raise ScenarioError(f"cars: got {cars_in!r}; allowed: a non-empty list of cars "

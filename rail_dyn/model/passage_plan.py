@@ -24,8 +24,8 @@ from .params import WHEEL_NAMES
 from .contact import half_window
 from .system import TruckPlacement
 
-__all__ = ["Group", "PassagePlan", "plan_train", "site_extent", "measuring_zone",
-           "truck_groups", "wheel_key", "GROUP_GAP_M", "LEAD_M", "TAIL_M"]
+__all__ = ["Group", "PassagePlan", "plan_train", "train_distance_m", "site_extent",
+           "measuring_zone", "truck_groups", "wheel_key", "GROUP_GAP_M", "LEAD_M", "TAIL_M"]
 
 #: facing axles closer than this share a window (coupled cars: ~2 m; one car's trucks ~10 m)
 GROUP_GAP_M = 6.0
@@ -193,6 +193,15 @@ def _clear_start(g: Group, travel_m: float, radius_m: float) -> float:
     return max(0.0, d)
 
 
+def train_distance_m(scenario, train: Train, *, gap_m: float = GROUP_GAP_M,
+                     lead_m: float = LEAD_M, tail_m: float = TAIL_M) -> float:
+    """The shortest ``distance_m`` that carries every group of the train past the site."""
+    site = site_extent(scenario)
+    return max(site[1] + group_reach(scenario, g, lead_m, tail_m)[1]
+               - (scenario.vehicle_start_m + g.lead_m - g.span_m)
+               for g in truck_groups(train, gap_m))
+
+
 def plan_train(scenario, train: Train, every: int, *, gap_m: float = GROUP_GAP_M,
                lead_m: float = LEAD_M, tail_m: float = TAIL_M) -> PassagePlan:
     """Check the train against the scenario and plan its passage (no simulation yet)."""
@@ -227,8 +236,7 @@ def plan_train(scenario, train: Train, every: int, *, gap_m: float = GROUP_GAP_M
         starts.append(k0)
         counts.append(max(every, k1 - k0))
     steps = max(k + n for k, n in zip(starts, counts))
-    need = max(site[1] + group_reach(sc, g, lead_m, tail_m)[1]
-               - (sc.vehicle_start_m + g.lead_m - g.span_m) for g in groups)
+    need = train_distance_m(sc, train, gap_m=gap_m, lead_m=lead_m, tail_m=tail_m)
     if sc.distance_m + 1e-9 < need:
         raise ScenarioError(
             f"distance_m: got {sc.distance_m:g}; allowed: >= {need:.2f} m for train "

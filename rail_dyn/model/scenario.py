@@ -9,6 +9,7 @@ matches the paper's sentence). Everything is checked before any stepping.
 from __future__ import annotations
 
 import copy
+import json
 import math
 import re
 import warnings
@@ -106,7 +107,8 @@ class Scenario:
     sensors: tuple = param((), doc="wayside sensors (list of mappings with 'kind')")
     train: Optional[str] = param(None, doc="a whole train past the site instead of the one "
                                  "truck: a built-in train (rail_dyn/trains: short_mixed_5, "
-                                 "unit_train_100) or a train YAML file; vehicle_start_m is "
+                                 "unit_train_100), a train YAML file or a consist mapping "
+                                 "in place (as a train file holds); vehicle_start_m is "
                                  "then its leading axle's chainage at t=0, distance_m must "
                                  "carry its last axle past the sensors, and wheel defects "
                                  "are the train's (car/axle/side)")
@@ -124,7 +126,10 @@ class Scenario:
         """The scenario's :class:`~rail_dyn.model.consist.Train` (None without one)."""
         if self.train is None:
             return None
-        from .consist import load_train
+        from .consist import load_train, train_from_mapping
+        if self.train.lstrip().startswith("{"):  # a consist given in place
+            data = json.loads(self.train)
+            return train_from_mapping(data, str(data.get("name", "train")))
         return load_train(self.train)
 
     # ---- derived values
@@ -330,9 +335,11 @@ def scenario_from_mapping(data: Mapping[str, Any]) -> Scenario:
     if not isinstance(sensors, list):
         raise ScenarioError(f"sensors: got {sensors!r}; expected a list of sensors")
     train = data.pop("train", None)  # checked with the sensors and defects (below)
-    if train is not None and not isinstance(train, str):
-        raise ScenarioError(f"train: got {train!r}; allowed: a built-in train name or a "
-                            f"train YAML path")
+    if isinstance(train, Mapping):  # a consist given in place: kept as its canonical JSON
+        train = json.dumps(train, sort_keys=True)
+    elif train is not None and not isinstance(train, str):
+        raise ScenarioError(f"train: got {train!r}; allowed: a built-in train name, a "
+                            f"train YAML path or a consist mapping ({{cars: [...], ...}})")
     if isinstance(data.get("site"), Mapping):
         data["site"] = with_preset(data["site"])
     base = build(Scenario, data)

@@ -46,12 +46,14 @@ from ..model.errors import ScenarioError
 from ..model.scenario import load_scenario
 from ..model.yaml_input import builtin_or_path, load_yaml_file
 
-__all__ = ["CampaignSpec", "Case", "load_spec", "spec_from_mapping", "run_case",
+__all__ = ["CampaignSpec", "Case", "load_spec", "override_spec", "spec_from_mapping", "run_case",
            "builtin_campaigns", "CAMPAIGN_DIR"]
 
 CAMPAIGN_DIR = Path(__file__).parents[1] / "campaigns"
 _KEYS = {"base", "axes", "repeat", "seed", "detector", "detector_params", "detectors",
-         "scoring", "record", "description", "output_rate_hz"}
+         "scoring", "record", "description", "output_rate_hz", "set", "traffic"}
+#: what a traffic day sets on each case (a campaign's axes or set may not)
+_TRAFFIC_SETS = ("train", "speed_kmh", "distance_m")
 #: the prefix of a detector-parameter axis: detector.<label>.<param>
 DETECTOR_AXIS = "detector."
 
@@ -82,6 +84,7 @@ class Case:
     id: str
     index: int
     overrides: dict          # dotted key -> value
+    tags: Optional[dict] = None   # a traffic day's train: its columns in the rows
 
 
 @dataclass(frozen=True)
@@ -96,6 +99,7 @@ class CampaignSpec:
     output_rate_hz: float
     description: str = ""
     cpu_s: float = 0.0       # the cases' estimated CPU time (``estimate.py``)
+    day: Optional[dict] = None   # a traffic day in figures (``traffic.describe_day``)
 
     @property
     def detector(self) -> str:
@@ -107,9 +111,11 @@ def builtin_campaigns() -> list[str]:
     return sorted(p.stem for p in CAMPAIGN_DIR.glob("*.yaml"))
 
 
-def load_spec(source: str | Path, allow_long: bool = False) -> CampaignSpec:
+def load_spec(source: str | Path, allow_long: bool = False,
+              overrides: Optional[Mapping[str, Any]] = None) -> CampaignSpec:
     """A built-in campaign by name, or a SPEC YAML file; ``allow_long``: past the case
-    count that is refused by default (``estimate.MAX_CAMPAIGN_CASES``)."""
+    count that is refused by default (``estimate.MAX_CAMPAIGN_CASES``); ``overrides``: spec
+    keys to change (:func:`override_spec`)."""
     p = builtin_or_path(source, CAMPAIGN_DIR)
     if not p.is_file():
         raise ScenarioError(f"campaign {str(source)!r}: no such file or built-in; built-ins: "
@@ -117,7 +123,33 @@ def load_spec(source: str | Path, allow_long: bool = False) -> CampaignSpec:
     data = load_yaml_file(p)
     if not isinstance(data, Mapping):
         raise ScenarioError(f"campaign {str(p)!r}: expected a mapping with base and axes")
-    return spec_from_mapping(data, p.stem, allow_long=allow_long)
+    return spec_from_mapping(override_spec(data, overrides or {}), p.stem,
+                             allow_long=allow_long)
+
+
+#: the spec's blocks whose keys a dotted override reaches into (set/axes keys are themselves
+#: dotted scenario keys: ``set.integrator.dt_rule`` is set's key ``integrator.dt_rule``)
+_BLOCKS = ("set", "axes", "traffic", "scoring", "record")
+
+
+def override_spec(data: Mapping, overrides: Mapping[str, Any]) -> dict:
+    """The spec with ``overrides`` applied: ``seed``, ``repeat`` (top-level keys), or
+    ``traffic.cars``, ``set.integrator.dt_rule``, ``axes.speed_kmh`` (a block's key)."""
+    out = {k: (dict(v) if isinstance(v, Mapping) else v) for k, v in data.items()}
+    for key, value in overrides.items():
+        head, _, rest = key.partition(".")
+        if head in _BLOCKS and rest:
+            block = out.get(head)
+            if block is not None and not isinstance(block, dict):
+                raise ScenarioError(f"--set {key}: the spec's {head} is not a mapping")
+            out[head] = dict(block or {}, **{rest: value})
+        elif head in _KEYS and not rest:
+            out[head] = value
+        else:
+            raise ScenarioError(f"--set {key}: not a campaign key; allowed: "
+                                f"{', '.join(sorted(_KEYS - set(_BLOCKS)))}, or "
+                                f"{'/'.join(_BLOCKS)}.KEY (e.g. traffic.cars=300)")
+    return out
 
 
 def _axis_values(key: str, spec: Any) -> tuple[str, list]:
@@ -223,10 +255,22 @@ def spec_from_mapping(data: Mapping, name: str = "campaign",
     base = data.get("base")
     if not isinstance(base, str):
         raise ScenarioError(f"base: got {base!r}; allowed: a built-in scenario or a YAML path")
+    fixed = data.get("set") or {}
+    if not isinstance(fixed, Mapping):
+        raise ScenarioError(f"set: got {fixed!r}; allowed: a mapping of dotted scenario keys "
+                            f"to values, set on every case")
+    traffic = data.get("traffic")
     axes = data.get("axes") or {}
-    if not isinstance(axes, Mapping) or not axes:
+    if not isinstance(axes, Mapping) or not (axes or traffic is not None):
         raise ScenarioError(f"axes: got {axes!r}; allowed: a mapping of scenario keys to "
-                            f"values to sweep")
+                            f"values to sweep (or a traffic: block, a day of trains)")
+    if traffic is not None:
+        for k in list(axes) + list(fixed):
+            if k in _TRAFFIC_SETS:
+                where = "axes" if k in axes else "set"
+                raise ScenarioError(f"{where}.{k}: given with traffic:; allowed: other keys "
+                                    f"(the traffic draws each train, its speed and its run's "
+                                    f"distance)")
     repeat, seed = data.get("repeat", 1), data.get("seed", 0)
     for k, v, lo in (("repeat", repeat, 1), ("seed", seed, 0)):
         if isinstance(v, bool) or not isinstance(v, int) or v < lo:
@@ -244,14 +288,18 @@ def spec_from_mapping(data: Mapping, name: str = "campaign",
                                 f"draws)")
         det_axes.setdefault(parts[1], {})[parts[2]] = values
     axes = {k: v for k, v in axes.items() if not str(k).startswith(DETECTOR_AXIS)}
-    if not axes:
+    if not axes and traffic is None:
         raise ScenarioError("axes: only detector axes; allowed: at least one scenario key to "
                             "sweep (e.g. speed_kmh)")
     kinds = {k: _axis_values(k, v) for k, v in axes.items()}
     grid = [k for k, (kind, _) in kinds.items() if kind == "grid"]
     rand = [k for k, (kind, _) in kinds.items() if kind == "random"]
     from .estimate import MAX_CAMPAIGN_CASES, START_S, run_estimate
-    n_cases = math.prod(len(kinds[k][1]) for k in grid) * repeat
+    day = None
+    if traffic is not None:
+        from ..model.traffic import day_trains, describe_day, traffic_spec
+        day = day_trains(traffic_spec(traffic))
+    n_cases = math.prod(len(kinds[k][1]) for k in grid) * repeat * (len(day) if day else 1)
     if n_cases > MAX_CAMPAIGN_CASES and not allow_long:  # before checking a single one
         raise ScenarioError(f"axes: {n_cases:,} cases; allowed without --allow-long: "
                             f"{MAX_CAMPAIGN_CASES:,} (checking them alone takes ~35 ms each, "
@@ -263,20 +311,23 @@ def spec_from_mapping(data: Mapping, name: str = "campaign",
     cases = []
     for point in itertools.product(*[kinds[k][1] for k in grid]):
         for _ in range(repeat):
-            ov = dict(zip(grid, point))
+            ov = dict(fixed, **dict(zip(grid, point)))
             for k in rand:
                 _, lo, hi = kinds[k][1]
                 ov[k] = float(lo + (hi - lo) * rng.random())
             cases.append(ov)
+    tags: list = [None] * len(cases)
+    if day is not None:  # every point of the axes sees the whole day
+        cases, tags = _day_cases(base, name, cases, day)
     variants = _detector_variants(data, det_axes)
     from ..evaluation.truth import scoring_params
     scoring = data.get("scoring")
     scoring_params(scoring)  # a bad limit or a block that is not a mapping fails here
     scoring = dict(scoring or {})
     # every case's scenario built (validated) now: no case fails later on its inputs
-    seen = {}
+    seen, tag_of = {}, {}
     cpu_s = START_S
-    for ov in cases:
+    for ov, tag in zip(cases, tags):
         try:
             sc = load_scenario(base, ov)
             if rate * sc.dt > 1.0 + 1e-9:
@@ -295,13 +346,40 @@ def spec_from_mapping(data: Mapping, name: str = "campaign",
             if (data.get("record") or {}).get("bags"):
                 cpu_s += run_estimate(sc, rate).cpu_s - START_S
         seen.setdefault(case_id(base, ov, variants, scoring), ov)
+        tag_of.setdefault(case_id(base, ov, variants, scoring), tag)
     record = data.get("record") or {}
     if not isinstance(record, Mapping) or set(record) - {"bags"}:
         raise ScenarioError(f"record: got {record!r}; allowed: {{bags: true|false}}")
-    out = tuple(Case(cid, i, ov) for i, (cid, ov) in enumerate(seen.items()))
+    out = tuple(Case(cid, i, ov, tag_of[cid]) for i, (cid, ov) in enumerate(seen.items()))
     return CampaignSpec(name, base, out, tuple(axes), variants, dict(scoring),
                         bool(record.get("bags", False)), float(rate),
-                        str(data.get("description", "")), cpu_s)
+                        str(data.get("description", "")), cpu_s,
+                        dict(describe_day(day), hours=traffic_spec(traffic).hours)
+                        if day is not None else None)
+
+
+def _day_cases(base: str, name: str, points: list, day: list) -> tuple[list, list]:
+    """Each point of the axes with each train of the day: the train, its speed and the
+    distance that carries it past the site set on the point's overrides."""
+    from ..model.consist import train_from_mapping
+    from ..model.passage_plan import train_distance_m
+    cases, tags = [], []
+    for ov in points:
+        try:
+            sc = load_scenario(base, ov)
+        except ScenarioError as exc:
+            raise ScenarioError(f"campaign {name!r}, case {json.dumps(ov)}: {exc}") from None
+        if sc.train is None:
+            raise ScenarioError(f"base: got {base!r}, a scenario of one truck; allowed with "
+                                f"traffic: a train's scenario (train: ..., e.g. "
+                                f"unit_train_100), whose site and start the day's trains take")
+        for t in day:
+            run = dict(ov, train=t.train, speed_kmh=t.speed_kmh)
+            need = train_distance_m(sc, train_from_mapping(t.train, t.train["name"]))
+            run["distance_m"] = math.ceil(need * 10) / 10 + 1.0
+            cases.append(run)
+            tags.append(t.tags())
+    return cases, tags
 
 
 def run_case(spec: CampaignSpec, case: Case, bag_dir: Optional[str] = None) -> dict:

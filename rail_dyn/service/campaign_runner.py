@@ -79,6 +79,7 @@ def _rows_table(spec: CampaignSpec, case, result: dict):
         row = {"case_id": case.id, "case_index": case.index}
         for k in spec.axes:
             row[f"axis.{k}"] = case.overrides.get(k)
+        row.update({f"traffic.{k}": v for k, v in (case.tags or {}).items()})
         row.update({k: r.get(k) for k in ROW_COLUMNS})
         row.update({k: v for k, v in r.items() if k.startswith("detector.")})
         skip = ("case_id", "case_index")

@@ -588,10 +588,17 @@ def cmd_campaign(args) -> int:
     from .campaign_runner import run_campaign
     if args.workers is not None and args.workers < 1:
         raise RailDynError(f"--workers: got {args.workers}; allowed: >= 1")
-    spec = load_spec(args.spec, allow_long=args.allow_long)  # every case checked first
+    spec = load_spec(args.spec, allow_long=args.allow_long,  # every case checked first
+                     overrides=parse_sets(args.set))
     from .estimate import _duration, check_long
     n = min(len(spec.cases), args.workers or os.cpu_count() or 1) if not args.serial else 1
-    check_long(spec.cpu_s / max(1, n), args.allow_long, f"campaign {spec.name}")
+    if spec.day:
+        d = spec.day
+        print(f"  the day: {d['trains']} trains ({d['unit']} unit, {d['trains'] - d['unit']} "
+              f"manifest), {d['cars']:,} cars ({d['loaded_cars']:,} loaded), "
+              f"{d['wheels']:,} wheels over {d['hours']:g} h", file=sys.stderr, flush=True)
+    check_long(spec.cpu_s / max(1, n), args.allow_long, f"campaign {spec.name}",
+               "Ctrl-C stops it; the same command resumes it, the cases done kept")
     print(f"  {len(spec.cases)} cases, estimated {_duration(spec.cpu_s)} of CPU (about "
           f"{_duration(spec.cpu_s / max(1, n))} on {n} worker{'s' if n > 1 else ''})",
           file=sys.stderr, flush=True)
@@ -610,7 +617,7 @@ def cmd_evaluate(args) -> int:
     campaign's scoring)."""
     import json
 
-    from ..evaluation.rates import campaign_figures
+    from ..evaluation.rates import campaign_figures, day_figures
     from .campaign_runner import read_results
     table = read_results(args.dir)
     if table.num_rows == 0:
@@ -620,6 +627,8 @@ def cmd_evaluate(args) -> int:
         raise RailDynError(f"{args.dir}: rows without truth columns (a campaign of an older "
                            f"rail_dyn); run it again into a new --out")
     figs = campaign_figures(rows)
+    for label, day in day_figures(rows).items():  # a traffic day's: its trains
+        figs[label]["day"] = day
     if args.json:
         print(json.dumps(_strict([figs])[0], indent=2, allow_nan=False))
         return 0
@@ -666,7 +675,36 @@ def cmd_evaluate(args) -> int:
                 p = next((p for p in f[fig] if p["value"] == v), None)
                 cells.append(f"{p['detected']}/{p['n']} {p['pod']:.2f}" if p else "-")
             print(f"  {v * scale:8.1f} " + "".join(f"{c:>20s}" for c in cells))
+    for d, f in figs.items():
+        if "day" in f:
+            _print_day(d, f["day"])
     return 0
+
+
+def _print_day(label: str, day: dict) -> None:
+    """A traffic day's trains, one line each, and its totals."""
+    fa = day["false_alarms"]
+    p = day["pod_condemnable"]
+    pod = f"{p['pod']:.2f} ({p['lo']:.2f}-{p['hi']:.2f})" if p["n"] else "-"
+    print(f"  the day, {label}: {day['trains']} trains, {day['cars']:,} cars, "
+          f"{day['wheels']:,} wheels; {day['alarms']} alarms, {fa['alarms']} of them false "
+          f"({fa['per_1000']:.2f} per 1,000 wheels); condemnable wheels found {p['detected']}/"
+          f"{p['n']} {pod}; CPU {day['cpu_s']:.0f} s ({day['cpu_s_per_car'] or 0:.2f} s a car)")
+    for k, q in day["pod_by_kind"].items():
+        print(f"    {k:16s} {q['detected']:4d}/{q['n']:<4d} alarmed")
+    if day["pod_vs_flat_length"]:
+        print("    flats by length: " + ", ".join(
+            f"{q['value'] * 1e3:.0f} mm {q['detected']}/{q['n']}"
+            for q in day["pod_vs_flat_length"]))
+    print(f"    {'train':>5s} {'time':>5s} {'kind':8s} {'cars':>4s} {'km/h':>5s} "
+          f"{'WARN':>4s} {'ERROR':>5s} {'false':>5s} {'condemn.':>8s} {'worst true':>10s} "
+          f"{'worst read':>10s}")
+    for t in day["per_train"]:
+        h = t["hour"]
+        print(f"    {t['train']:5d} {int(h):02d}:{int((h % 1) * 60):02d} {t['kind']:8s} "
+              f"{t['cars']:4d} {t['speed_kmh'] or 0:5.1f} {t['warn']:4d} {t['error']:5d} "
+              f"{t['false_alarms']:5d} {t['condemnable_found']:3d}/{t['condemnable']:<4d} "
+              f"{t['worst_true_kn']:8.1f}kN {t['worst_read_kn']:8.1f}kN")
 
 
 def cmd_plot_campaign(args) -> int:
@@ -828,6 +866,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("spec", metavar="SPEC", help="a campaign YAML or a built-in "
                    f"({', '.join(builtin_campaigns())})")
     s.add_argument("--out", required=True, metavar="DIR")
+    s.add_argument("--set", action="append", metavar="KEY=VALUE", help="change the spec: "
+                   "seed=4, traffic.cars=300, set.integrator.dt_rule=paper, "
+                   "scoring.warn_n=250000.0")
     s.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler "
                    "(tcp://host:8786); default: a LocalCluster here")
     s.add_argument("--workers", type=int, help="LocalCluster worker processes (default: one "

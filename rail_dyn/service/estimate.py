@@ -70,13 +70,13 @@ def run_estimate(scenario, output_rate_hz: float = 10_000.0, in_memory: bool = F
                     memory_bytes=MEMORY_BYTES, steps=steps)
 
 
-def check_long(cpu_s: float, allow_long: bool, what: str) -> None:
+def check_long(cpu_s: float, allow_long: bool, what: str,
+               stopping: str = "Ctrl-C stops it within a second, the bag complete") -> None:
     """Refuse a job estimated beyond LONG_RUN_CPU_S unless the user said so."""
     if cpu_s > LONG_RUN_CPU_S and not allow_long:
         raise RailDynError(f"{what}: estimated {_duration(cpu_s)} of CPU, beyond the "
                            f"{_duration(LONG_RUN_CPU_S)} a run starts without asking; pass "
-                           f"--allow-long to run it (Ctrl-C stops it within a second, the bag "
-                           f"complete)")
+                           f"--allow-long to run it ({stopping})")
 
 
 def _duration(s: float) -> str:

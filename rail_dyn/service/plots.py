@@ -227,6 +227,8 @@ def plot_campaign(rows: list, out: Path) -> list:
     if cribs_key in rows[0]:
         paths.append(_pod_vs_cribs(plt, by_detector(rows)[dets[0]], cribs_key, dets[0],
                                    out / "pod_vs_cribs.png"))
+    if "traffic.train_index" in rows[0]:
+        paths.append(_day(plt, rows, out / "day.png"))
     for name, key, xlabel, scale, title in (
             ("pod_vs_speed", "pod_vs_speed", "speed (km/h)", 1.0,
              "Probability of detection (WARN or ERROR) of condemnable wheels against speed\n"
@@ -301,6 +303,72 @@ def plot_campaign(rows: list, out: Path) -> list:
            {"fontsize": 8, "title": "detector"})
     paths.append(_finish(fig, out / "detected_vs_true.png"))
     return paths
+
+
+def _day(plt, rows, path):
+    """A traffic day (the first detector): each train at its arrival, its alarms (WARN,
+    ERROR, false ones marked) and its worst true and read peaks against the AAR tiers; and
+    the PoD of flats against their length with the share that struck inside a circuit."""
+    from ..evaluation.rates import day_figures
+    from ..evaluation.truth import ScoringParams
+    label, day = next(iter(day_figures(rows).items()))
+    per = day["per_train"]
+    p = ScoringParams()
+    fig, (a1, a2, a3) = plt.subplots(3, 1, figsize=(10, 10),
+                                     gridspec_kw={"height_ratios": [1, 1.2, 1]})
+    h = np.array([t["hour"] for t in per])
+    w = 0.25  # h
+    warn = np.array([t["warn"] for t in per])
+    err = np.array([t["error"] for t in per])
+    a1.bar(h, warn, width=w, color="tab:olive", label="WARN")
+    a1.bar(h, err, width=w, bottom=warn, color="tab:red", label="ERROR")
+    fa = np.array([t["false_alarms"] for t in per])
+    a1.plot(h[fa > 0], (warn + err)[fa > 0] + 0.3, "kx", label="of them on wheels not "
+            "condemnable")
+    a1.set_ylabel("alarms a train")
+    f = day["false_alarms"]
+    a1.set_title(f"A day at the site ({label}): {day['trains']} trains, {day['cars']:,} cars, "
+                 f"{day['wheels']:,} wheels; {day['alarms']} alarms, "
+                 f"{f['per_1000']:.2f} false per 1,000 wheels", fontsize=9)
+    a1.legend(fontsize=7)
+    for t in per:
+        c = "tab:blue" if t["kind"] == "unit" else "tab:purple"
+        a2.plot([t["hour"]] * 2, [t["worst_true_kn"], t["worst_read_kn"]], "-", color=c,
+                lw=0.8)
+        a2.plot(t["hour"], t["worst_true_kn"], "o", color=c, ms=4)
+        a2.plot(t["hour"], t["worst_read_kn"], "s", mfc="none", color=c, ms=5)
+    for lvl, c, name in ((p.warn_n, "tab:olive", "65 kips"), (p.error_n, "tab:red",
+                                                              "90 kips")):
+        a2.axhline(lvl / 1e3, color=c, lw=0.8, ls="--", label=name)
+    a2.plot([], [], "ko", ms=4, label="worst true peak (o), read (square)")
+    a2.plot([], [], "-", color="tab:blue", label="unit train")
+    a2.plot([], [], "-", color="tab:purple", label="manifest train")
+    a2.set_ylabel("worst wheel of the train (kN)")
+    a2.legend(fontsize=7, ncol=3)
+    for a in (a1, a2):
+        a.set_xlim(-0.5, 24.5 if h.size == 0 or h.max() < 24 else h.max() + 0.5)
+        a.set_xlabel("hour of the day")
+        a.grid(alpha=0.3)
+    pts = day["pod_vs_flat_length"]
+    if pts:
+        x = np.array([q["value"] for q in pts]) * 1e3
+        a3.errorbar(x, [q["pod"] for q in pts],
+                    yerr=np.clip([[q["pod"] - q["lo"] for q in pts],
+                                  [q["hi"] - q["pod"] for q in pts]], 0, None),
+                    fmt="o-", ms=4, capsize=3, label="PoD (WARN or ERROR)")
+        seen = [q["struck_in_circuit"] for q in pts]
+        a3.plot(x, seen, "--", color="C0", lw=1, label="struck inside a circuit")
+        for xi, q in zip(x, pts):
+            a3.annotate(f"{q['detected']}/{q['n']}", (xi, q["pod"]), fontsize=7,
+                        textcoords="offset points", xytext=(4, 4))
+        a3.axvline(63.5, color="tab:red", lw=0.8, ls=":", label="63.5 mm limit")
+    else:
+        a3.text(0.5, 0.5, "no flats this day", ha="center", transform=a3.transAxes)
+    a3.set_ylim(-0.03, 1.05)
+    _label(a3, "flat length (mm)", "fraction of flats",
+           "Flats of the day against their length (any condition); 95 % Wilson intervals",
+           {"fontsize": 7})
+    return _finish(fig, path)
 
 
 def _pod_vs_cribs(plt, rows, cribs_key, label, path):
