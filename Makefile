@@ -10,7 +10,7 @@ OUT ?= out
 $(VENV)/.installed: setup.py
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[test,plots,dds,fast,campaign]'
+	$(PY) -m pip install --quiet -e '.[test,plots,dds,fast,campaign,foxglove]'
 	$(PY) -m pip install --quiet -e '.[ros]' || echo "rail_dyn: ROS 2 Jazzy wheels (the ros \
 	extra) did not install here: the rclpy nodes are skipped; the rest runs without ROS"
 	touch $@

@@ -30,6 +30,8 @@ setup(
         "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces"],
         # campaigns on Dask into Parquet (rail-dyn campaign)
         "campaign": ["dask[distributed]>=2024.1", "pyarrow>=14", "threadpoolctl>=3"],
+        # the live view: a Foxglove WebSocket server (rail-dyn run --foxglove)
+        "foxglove": ["foxglove-sdk>=0.30"],
         "test": ["pytest>=7", "pytest-xdist>=3", "matplotlib>=3.6", "mcap-ros2-support>=0.5",
                  "cyclonedds>=0.10.5", "flake8>=6"],
     },

@@ -56,6 +56,11 @@ NODE_PARAMS = (
               "to be still for 1 s), so that they get the run from its first sample (volatile "
               "topics); 0: start at once",
               lower=0.0, upper=60.0),
+    ParamSpec("foxglove", "", "string", "serve the run live to Foxglove: a WebSocket server "
+              "at HOST:PORT (127.0.0.1:8765: this machine only) with every topic the node "
+              "publishes and its detector's wayside/impacts; empty: none"),
+    ParamSpec("foxglove_wait_s", 0.0, "double", "with foxglove: wait up to this long for a "
+              "client to connect before the first sample", lower=0.0, upper=3600.0),
     ParamSpec("min_subscribers", 0, "integer", "within match_wait_s, also wait until at least "
               "this many subscribers have matched a wayside output (rail-dyn wayside passes 1: "
               "its detector is subscribed before the simulator starts, and a new participant "

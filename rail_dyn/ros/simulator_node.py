@@ -122,6 +122,18 @@ class SimulatorNode(Node):
             record=self.bag is not None))
         log.info(f"recording to {self.bag_dir}" if self.bag else
                  "not recording (record_bag:=DIR records an MCAP bag)")
+        self.fox = None
+        if node_values["foxglove"]:  # the live view: our topics and the detector's verdicts
+            from msg_adapters.foxglove_live import FoxgloveSink
+            from msg_adapters.topics import impacts_topic
+            verdicts = impacts_topic(self.get_namespace())
+            self.fox = FoxgloveSink(node_values["foxglove"],
+                                    wait_for_client_s=node_values["foxglove_wait_s"],
+                                    extra_topics=(verdicts,), field="foxglove",
+                                    say=lambda m: log.info(m))
+            self.create_subscription(msg_class(verdicts.type), verdicts.name,
+                                     lambda data: self.fox.relay(verdicts, data),
+                                     to_rclpy(verdicts.qos), raw=True)
 
     def await_subscribers(self, settle_s: float = 1.0) -> None:
         """Wait (up to ``match_wait_s``) until every subscriber the graph shows on a reliable
@@ -172,7 +184,8 @@ def main(args=None):
         node = make_node(SimulatorNode, "rail_dyn_simulator")
         if node is None:
             return 2
-        sinks = [node.sink] + ([Renamed(node.bag, node.names)] if node.bag is not None else [])
+        sinks = [node.sink] + [Renamed(x, node.names) for x in (node.bag, node.fox)
+                               if x is not None]
         node.await_subscribers()
         node.gate.should_stop = stop
 

@@ -35,7 +35,8 @@ __all__ = ["run_wayside", "simulator_params_file"]
 
 def simulator_params_file(scenario_name: str, overrides: dict, path: Path, *,
                           record_bag: str = "", pace: float = 0.0,
-                          output_rate_hz: float = 10_000.0) -> Path:
+                          output_rate_hz: float = 10_000.0, foxglove: str = "",
+                          foxglove_wait_s: float = 0.0) -> Path:
     """A ROS params file for the simulator node (any namespace: ``/**``), each override typed
     as its parameter (``120`` for a double becomes 120.0; defects/sensors YAML strings)."""
     base = load_scenario(scenario_name)
@@ -44,6 +45,8 @@ def simulator_params_file(scenario_name: str, overrides: dict, path: Path, *,
     params = {"scenario": scenario_name, "record_bag": record_bag,
               "real_time_factor": float(pace),
               "output_rate_hz": float(output_rate_hz)}
+    if foxglove:
+        params.update(foxglove=foxglove, foxglove_wait_s=float(foxglove_wait_s))
     for key, value in overrides.items():
         spec = specs.get(key)
         if spec is None:
@@ -65,7 +68,8 @@ def _ros_args(namespace: str, *extra: str) -> list[str]:
 
 def run_wayside(scenario: str, overrides: dict, *, namespace: str = "/rail_dyn",
                 out: str | None = None, pace: float = 0.0, rate_hz: float = 10_000.0,
-                plots: str | None = None, say=print) -> int:
+                plots: str | None = None, foxglove: str = "", foxglove_wait_s: float = 0.0,
+                say=print) -> int:
     """Returns the exit status: 0 when the live report equals the offline one."""
     from ..wayside.impact_detector import DetectorParams
     from ..service.detect_replay import replay, score_bag, unscored
@@ -75,7 +79,8 @@ def run_wayside(scenario: str, overrides: dict, *, namespace: str = "/rail_dyn",
     tmp = Path(tempfile.mkdtemp(prefix="rail_dyn_wayside_"))
     bag = Path(out) if out else tmp / "bag"
     pfile = simulator_params_file(scenario, overrides, tmp / "simulator.params.yaml",
-                                  record_bag=str(bag), pace=pace, output_rate_hz=rate_hz)
+                                  record_bag=str(bag), pace=pace, output_rate_hz=rate_hz,
+                                  foxglove=foxglove, foxglove_wait_s=foxglove_wait_s)
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     stop = StopOnSignal()
     node = Node("wayside_monitor", namespace=namespace)

@@ -106,8 +106,14 @@ def cmd_run(args) -> int:
     from .train_service import service_for
     from .estimate import check_long, run_estimate
     sc = load_scenario(args.scenario, parse_sets(args.set))
-    if args.out is None and args.transport != "dds":
-        raise RailDynError("--out BAG_DIR is required (or --transport dds to publish live)")
+    if args.out is None and args.transport != "dds" and args.foxglove is None:
+        raise RailDynError("--out BAG_DIR is required (or --transport dds, or --foxglove, to "
+                           "publish live)")
+    fox = None
+    if args.foxglove is not None:  # a bad address or a missing package: before any work
+        from msg_adapters.foxglove_live import FoxgloveSink
+        fox = FoxgloveSink(args.foxglove, wait_for_client_s=args.foxglove_wait,
+                           say=lambda m: print(f"  {m}", flush=True))
     if args.out is not None and not args.out.strip():
         raise RailDynError(f"--out: got {args.out!r}; allowed: a new bag directory")
     if not (args.rate > 0 and args.rate * sc.dt <= 1.0 + 1e-9):
@@ -135,6 +141,9 @@ def cmd_run(args) -> int:
                              on_event=lambda m: print(f"  dds: {m}", flush=True)))
         print(f"  dds: ROS_DOMAIN_ID {domain_id()}, discovery range {discovery_range()}",
               flush=True)
+
+    if fox is not None:
+        sinks.append(fox)
 
     stop = StopOnSignal()  # Ctrl-C / SIGTERM: stop at the next sample, close the bag
     what = ""
@@ -409,8 +418,12 @@ def cmd_wayside(args) -> int:
     check_long(est.cpu_s, args.allow_long, f"rail-dyn wayside {args.scenario}")
     print(f"rail-dyn wayside: {args.scenario} through the rclpy simulator and impact detector "
           f"nodes (ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID', '0')})", flush=True)
+    if args.foxglove is not None:  # a bad address: here, not in the node
+        from msg_adapters.foxglove_live import parse_address
+        parse_address(args.foxglove)
     return run_wayside(args.scenario, parse_sets(args.set), namespace=args.namespace,
                        out=args.out, pace=args.pace, rate_hz=args.rate, plots=args.plots,
+                       foxglove=args.foxglove or "", foxglove_wait_s=args.foxglove_wait,
                        say=lambda m: print(m, flush=True))
 
 
@@ -761,6 +774,13 @@ def _publishing_args(s) -> None:
     s.add_argument("--allow-long", action="store_true", help="run beyond half an hour of "
                    "estimated CPU (refused without it; the estimate is printed for runs over a "
                    "minute)")
+    s.add_argument("--foxglove", nargs="?", const="127.0.0.1:8765", metavar="HOST:PORT",
+                   help="serve the run live to Foxglove (a WebSocket server; default "
+                        "127.0.0.1:8765, this machine only; 0.0.0.0:8765 for the network); "
+                        "with --real-time-factor to watch it")
+    s.add_argument("--foxglove-wait", type=float, default=0.0, metavar="S",
+                   help="with --foxglove: wait up to S seconds for Foxglove to connect "
+                        "before the first sample (default 0: start at once)")
 
 
 def build_parser() -> argparse.ArgumentParser:
