@@ -733,6 +733,24 @@ def cmd_plot_campaign(args) -> int:
     return 0
 
 
+def cmd_foxglove_layout(args) -> int:
+    """A Foxglove layout for the scenario's topics (Foxglove: Layouts -> Import from file)."""
+    from msg_adapters.foxglove_layout import layout_json, wayside_layout
+
+    from .sim_service import sleeper_channel_names
+    sc = load_scenario(args.scenario, parse_sets(args.set))
+    kinds = {k: [s.name for s in sc.sensors if s.kind == k] for k in ("crib", "rail")}
+    sleepers = sleeper_channel_names([s for s in sc.sensors if s.kind == "sleeper"])
+    text = layout_json(wayside_layout("/" + args.namespace.strip("/"), kinds["crib"],
+                                      sleepers, kinds["rail"], sc.train is not None))
+    if args.out:
+        Path(args.out).write_text(text)
+        print(f"  wrote {args.out} (Foxglove: Layouts -> Import from file)")
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
 def cmd_scenarios(args) -> int:
     for name in builtin_scenarios():
         sc = load_scenario(name)
@@ -898,6 +916,12 @@ def build_parser() -> argparse.ArgumentParser:
                    "half an hour of estimated CPU (refused without it)")
     s.add_argument("--progress", action="store_true", help="progress bar also when not a tty")
     s.set_defaults(func=cmd_campaign)
+    s = sub.add_parser("foxglove-layout", help="a Foxglove layout for a scenario's topics "
+                       "(contact forces, crib circuits, accelerations, sleepers, verdicts)")
+    _scenario_args(s)
+    s.add_argument("--namespace", default="rail_dyn", help="topic namespace (default rail_dyn)")
+    s.add_argument("--out", metavar="FILE", help="write it here (default: stdout)")
+    s.set_defaults(func=cmd_foxglove_layout)
     s = sub.add_parser("plot-campaign", help="PNGs of a campaign directory")
     s.add_argument("dir", metavar="DIR")
     s.add_argument("--out", metavar="PLOT_DIR", help="default DIR/plots")
