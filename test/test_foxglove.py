@@ -159,3 +159,29 @@ def test_a_bad_address_or_a_taken_port_fails_before_any_work(tmp_path):
                            env=dict(os.environ))
     assert r.returncode == 2 and f"--foxglove 127.0.0.1:{port}: no server could start" in \
         r.stderr, r.stderr
+
+
+@pytest.mark.xdist_group("dds")  # rclpy nodes: one worker for all DDS traffic (setup.cfg)
+def test_rail_dyn_wayside_serves_its_detectors_verdicts_to_foxglove(tmp_path, client_js):
+    pytest.importorskip("rclpy", reason="ROS 2 Jazzy's rclpy: pip install -e '.[ros]'")
+    env = dict(os.environ, ROS_DOMAIN_ID=str(60 + os.getpid() % 40))
+    run, client, lines = _serve(
+        [sys.executable, "-m", "rail_dyn", "wayside", "wayside_wheel_flat", "--foxglove",
+         "127.0.0.1:0", "--foxglove-wait", "120", "--out", str(tmp_path / "bag")],
+        client_js, ["--topics", "/rail_dyn/wayside/impacts"], env=env)
+    rest, _ = run.communicate(timeout=600)
+    text = "".join(lines) + rest
+    assert run.returncode == 0, text
+    out, _ = client.communicate(timeout=60)
+    got = [json.loads(x) for x in out.splitlines()]
+    verdicts = [s for e in got if e.get("topic") == "/rail_dyn/wayside/impacts" and "msg" in e
+                for s in e["msg"]["status"]]
+    # the same verdicts the wayside monitor printed from DDS, each wheel once, then the summary
+    said = re.findall(r"/rail_dyn/wayside/impacts: (axle_\d) (left|right) (OK|WARN|ERROR)",
+                      text)
+    assert len(said) == 4
+    levels = {0: "OK", 1: "WARN", 2: "ERROR"}
+    wheels = [(v["name"].split()[-2], v["name"].split()[-1], levels[v["level"]])
+              for v in verdicts if v["name"].startswith("rail_dyn: wheel ")]
+    assert sorted(wheels) == sorted(said)
+    assert verdicts[-1]["name"] == "rail_dyn: wayside run summary"

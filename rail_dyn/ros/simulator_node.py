@@ -23,6 +23,7 @@ from ..model.errors import RailDynError, ScenarioError
 from ..model.scenario import load_scenario
 from ..service.sim_service import StopOnSignal, service_topics
 from ..service.train_service import service_for
+from .detector_node import SUMMARY_NAME
 from .lockstep import Gate
 from .param_table import NODE_PARAMS, overrides_from, scenario_params
 from .params import declare_all, init_or_exit, make_node, refuse_unknown
@@ -70,6 +71,26 @@ class Renamed:
 
     def close(self):
         self.sink.close()
+
+
+class _OpenAfter:
+    """A sink the run does not close (the node closes it later)."""
+
+    def __init__(self, sink):
+        self.sink = sink
+
+    def open(self, topics):
+        self.sink.open(topics)
+
+    def write(self, topic, data, stamp_ns):
+        self.sink.write(topic, data, stamp_ns)
+
+    def close(self):
+        pass
+
+
+#: after a run with the Foxglove server: how long it waits for the detector's verdicts
+FOXGLOVE_VERDICTS_WAIT_S = 10.0
 
 
 class SimulatorNode(Node):
@@ -131,9 +152,24 @@ class SimulatorNode(Node):
                                     wait_for_client_s=node_values["foxglove_wait_s"],
                                     extra_topics=(verdicts,), field="foxglove",
                                     say=lambda m: log.info(m))
-            self.create_subscription(msg_class(verdicts.type), verdicts.name,
-                                     lambda data: self.fox.relay(verdicts, data),
+            self.verdicts_done = False
+
+            def relay(data: bytes) -> None:
+                self.fox.relay(verdicts, data)
+                if SUMMARY_NAME.encode() in data:  # the detector's end-of-run summary
+                    self.verdicts_done = True
+            self.create_subscription(msg_class(verdicts.type), verdicts.name, relay,
                                      to_rclpy(verdicts.qos), raw=True)
+
+    def serve_verdicts(self, stop, timeout_s: float = FOXGLOVE_VERDICTS_WAIT_S) -> None:
+        """After the run: relay the detector's verdicts to Foxglove until its run summary
+        (a wheel's verdict comes once the zone is quiet, the last ones after the run's end),
+        at most ``timeout_s``, then close the server."""
+        t0 = time.monotonic()
+        while (not self.verdicts_done and not stop() and rclpy.ok()
+               and time.monotonic() - t0 < timeout_s):
+            rclpy.spin_once(self, timeout_sec=0.05)
+        self.fox.close()
 
     def await_subscribers(self, settle_s: float = 1.0) -> None:
         """Wait (up to ``match_wait_s``) until every subscriber the graph shows on a reliable
@@ -184,8 +220,11 @@ def main(args=None):
         node = make_node(SimulatorNode, "rail_dyn_simulator")
         if node is None:
             return 2
-        sinks = [node.sink] + [Renamed(x, node.names) for x in (node.bag, node.fox)
-                               if x is not None]
+        sinks = [node.sink]
+        if node.bag is not None:
+            sinks.append(Renamed(node.bag, node.names))
+        if node.fox is not None:  # kept open past the run: the verdicts come after it
+            sinks.append(Renamed(_OpenAfter(node.fox), node.names))
         node.await_subscribers()
         node.gate.should_stop = stop
 
@@ -215,6 +254,8 @@ def main(args=None):
             log.info(f"bag: {node.bag_dir}")
         for pub in node.sink.pubs.values():  # reliable subscribers get the last samples
             pub.wait_for_all_acked(Duration(seconds=5.0))
+        if node.fox is not None:
+            node.serve_verdicts(stop)
         return 130 if stop() else 0
     except KeyboardInterrupt:
         return 130
