@@ -5,6 +5,7 @@
 // server's info, its channels, its time and the close. Usage:
 //   node client.js ws://127.0.0.1:8765 [--topics a,b] [--stall-after N] [--max N]
 // --stall-after N: after N messages stop reading the socket (a client that has stalled).
+// --count: decode every message but write only the close line with the count.
 "use strict";
 const { FoxgloveClient } = require("@foxglove/ws-protocol");
 const { parse } = require("@foxglove/rosmsg");
@@ -19,6 +20,7 @@ const arg = (name, dflt) => {
 const only = arg("--topics", "") ? new Set(arg("--topics", "").split(",")) : null;
 const stallAfter = Number(arg("--stall-after", "0"));
 const max = Number(arg("--max", "0"));
+const countOnly = process.argv.includes("--count");
 
 const out = (obj) => process.stdout.write(JSON.stringify(obj, (k, v) =>
   typeof v === "bigint" ? v.toString() : (ArrayBuffer.isView(v) ? Array.from(v) : v)) + "\n");
@@ -48,8 +50,8 @@ client.on("message", ({ subscriptionId, timestamp, data }) => {
   const r = readers.get(subscriptionId);
   if (!r) return;
   const bytes = new Uint8Array(data.buffer, data.byteOffset, data.byteLength);
-  out({ topic: r.topic, schemaName: r.schemaName, logTime: timestamp,
-    msg: r.reader.readMessage(bytes) });
+  const msg = r.reader.readMessage(bytes);
+  if (!countOnly) out({ topic: r.topic, schemaName: r.schemaName, logTime: timestamp, msg });
   n += 1;
   if (stallAfter && n === stallAfter) {
     out({ event: "stalled", after: n });
