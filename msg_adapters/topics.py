@@ -23,7 +23,7 @@ ACK = "simulator/ack"
 SLEEPERS = "wayside/sleepers"
 CRIBS = "wayside/cribs"
 IMPACTS = "wayside/impacts"
-#: a train's truth, without a topic a wheel (issue 12): the contact forces of the wheels
+#: a train's truth, without a topic a wheel: the contact forces of the wheels
 #: simulated at each sample (JointState, names car/axle/side, effort N, position chainage m)
 TRUTH_FORCES = "wayside/truth/contact_forces"
 #: each wheel's passage over the zone as the simulator computed it (DiagnosticArray, a status

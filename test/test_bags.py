@@ -326,7 +326,7 @@ def test_layers_import_only_downwards():
 @pytest.mark.slow
 def test_example_bag_regenerates_byte_for_byte(tmp_path):
     """bags/wayside_wheel_flat was made by `make example-bag` (the reference kernel); running
-    it again gives the same files, byte for byte (no clock time in them, issue 13)."""
+    it again gives the same files, byte for byte (no clock time in them)."""
     ref = ROOT / "bags" / "wayside_wheel_flat"
     out = tmp_path / "wayside_wheel_flat"  # the same name: it is written into the files
     p = subprocess.run([sys.executable, "-m", "rail_dyn", "run", "wayside_wheel_flat",
@@ -341,7 +341,7 @@ def test_example_bag_regenerates_byte_for_byte(tmp_path):
         for name in names:
             assert (ref / name).read_bytes() == (out / name).read_bytes(), name
         return
-    # Other NumPy/SciPy/BLAS builds round differently (issue 13 made runs byte-identical in
+    # Other NumPy/SciPy/BLAS builds round differently (runs are byte-identical in
     # one environment, not across library releases): the same files, metadata, topics,
     # stamps and strings, and every number within 1e-9 of its topic's largest.
     assert (ref / "metadata.yaml").read_bytes() == (out / "metadata.yaml").read_bytes()

@@ -1,4 +1,4 @@
-"""Campaigns (issue 14): SPEC checks before any work, a 2-worker LocalCluster run equal to the
+"""Campaigns: SPEC checks before any work, a 2-worker LocalCluster run equal to the
 serial one, resume after the driver is killed, a worker killed mid-campaign, a failing case
 recorded while the campaign goes on. Real processes, real Dask, real Parquet files."""
 

@@ -1,4 +1,4 @@
-"""The wayside instrument chain (issue 14): noise (white and 1/f), ADC range and resolution,
+"""The wayside instrument chain: noise (white and 1/f), ADC range and resolution,
 anti-aliasing at the acquisition rate, seeded calibration scatter; streaming and repeatable;
 off by default; the truth stays clean (real bags, read back by an independent decoder)."""
 

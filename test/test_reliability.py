@@ -1,4 +1,4 @@
-"""Faults a user meets (issue 13), each end to end: so far a run that blows up numerically."""
+"""Faults a user meets, each end to end: so far a run that blows up numerically."""
 
 import math
 import subprocess
@@ -384,7 +384,7 @@ def test_a_foreign_bag_or_one_without_sensors_is_one_line_for_detect(tmp_path):
     from msg_adapters.topics import Topic
     from msg_adapters.typestore import serialize
     from rail_dyn.model.errors import RailDynError
-    assert issubclass(BagError, RailDynError)  # one project base error (issue 13)
+    assert issubclass(BagError, RailDynError)  # one project base error
     foreign = tmp_path / "foreign"
     topic = Topic("/other/status", "diagnostic_msgs/msg/DiagnosticArray", reliable(10))
     w = BagWriter(foreign)

@@ -298,7 +298,7 @@ def test_cyclone_live_detector_streams_against_the_rclpy_simulator(tmp_path):
 def test_rclpy_detector_against_the_cyclone_simulator(tmp_path):
     """Cyclone -> Fast DDS: `rail-dyn run --transport dds` and the rclpy detector node. One
     retry: on a loaded machine the cross-vendor discovery once missed the run (seen in one
-    full-suite run of several; not understood yet, see the closing note of issue 10)."""
+    full-suite run of several; not understood yet)."""
     try:
         _cyclone_to_rclpy(tmp_path / "a")
     except AssertionError as exc:
@@ -515,7 +515,7 @@ def test_the_rclpy_simulator_runs_a_train_as_rail_dyn_run_does(tmp_path):
 
 
 def test_the_rclpy_simulator_with_instruments_records_what_rail_dyn_run_does(tmp_path):
-    """Issue 14's instruments on the rclpy node: it measures through the same service as
+    """The instruments on the rclpy node: it measures through the same service as
     `rail-dyn run`, so its bag carries the same measured wayside and clean truth messages,
     byte for byte (seeded noise and calibration), and they differ from the clean run's."""
     sc = tmp_path / "sc.yaml"

@@ -1,4 +1,4 @@
-"""The quasi-static reading of a train's groups outside their simulated stretch (issue 12,
+"""The quasi-static reading of a train's groups outside their simulated stretch (,
 ``stepping/site_statics.py``): the influence lines against direct static solves, their reach,
 the seams where a group's simulation takes over and hands back, and a group against one long
 fixed track carrying it past the site."""
@@ -155,7 +155,7 @@ def test_the_sum_does_not_step_where_a_group_starts_or_ends():
 @needs_numba
 @pytest.mark.slow
 def test_a_group_reads_at_the_site_what_one_long_fixed_track_reads():
-    """Issue 12's validation of the stretches: a lone loaded 286k truck (a 1-car train's
+    """The validation of the stretches: a lone loaded 286k truck (a 1-car train's
     leading group, smooth wheels) past the wayside site, simulated 1 m either side of it and
     read quasi-statically beyond, against the same truck on one long fixed track from 3 m
     before the site to 3 m past it (rolling start there too). Over the samples from its

@@ -1,4 +1,4 @@
-"""Several trucks on one window (issue 12): every kernel against the reference path, the
+"""Several trucks on one window: every kernel against the reference path, the
 static loads of mixed trucks, and a train's passage by groups against single-truck runs."""
 
 from dataclasses import replace
@@ -98,7 +98,7 @@ def test_a_train_longer_than_the_run_is_refused_before_any_work():
 
 @needs_numba
 def test_the_flat_wheel_of_a_coupled_truck_matches_the_single_truck_run():
-    """Issue 12's target: a train whose one defect is the paper's 50 mm flat gives that
+    """The target: a train whose one defect is the paper's 50 mm flat gives that
     wheel the single-truck run's peak within 1 % (here on car 1's trailing truck, which
     shares its window with car 2's leading truck, 2 m behind it); and the site's sums
     carry the whole train."""
@@ -257,7 +257,7 @@ def test_detect_names_every_wheel_of_the_train_and_scores_it(train_report):
 
 @needs_numba
 def test_a_campaign_case_of_a_train_scores_it_as_detect_does(train_bag, train_report):
-    """Issue 14: a campaign's base may be a train. Its case runs in memory (no bag) and gives
+    """A campaign's base may be a train. Its case runs in memory (no bag) and gives
     the rows `rail-dyn detect --json` gives on the same train's bag."""
     from rail_dyn.service.campaign import run_case, spec_from_mapping
     out, _ = train_bag
@@ -281,7 +281,7 @@ def test_a_campaign_case_of_a_train_scores_it_as_detect_does(train_bag, train_re
 @pytest.mark.slow
 @pytest.mark.parametrize("with_flats", [False, True])
 def test_groups_match_one_long_fixed_track_carrying_the_whole_train(with_flats):
-    """Issue 12's validation: a 3-car train of loaded 286k cars on one long fixed track
+    """The validation: a 3-car train of loaded 286k cars on one long fixed track
     against the same wheels in their groups' endless windows, over 3 m. Smooth wheels: every
     contact force within 1 % of the static load, every peak within 1 %. With flats on a lone
     and on coupled trucks: each flat wheel's peak within 1 % and every wheel's RMS difference

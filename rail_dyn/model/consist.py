@@ -1,4 +1,4 @@
-"""Trains: a consist of cars, each on two trucks, and the defects of its wheels (issue 12).
+"""Trains: a consist of cars, each on two trucks, and the defects of its wheels.
 
 The model is the paper's 10-DOF vehicle per truck: each truck carries half of its car's body
 (mass and roll), its own two wheelsets and two sideframes. What that leaves out: the car

@@ -38,7 +38,7 @@ from .params import ContactParams, TrackParams, VehicleParams
 DT_CONTACT_FRACTION = 0.75
 
 
-# ---- what the contact's parameters, the vehicle and the rail imply (issue 12: derived by the
+# ---- what the contact's parameters, the vehicle and the rail imply (derived by the
 # contact, not by the scenario)
 def half_window(contact: ContactParams, wheel_defects) -> float:
     """The sub-spring half window (m): ``contact.half_window_m``, or by default 30 mm widened

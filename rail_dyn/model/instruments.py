@@ -1,4 +1,4 @@
-"""The site's instrument chain (issue 14): what a real wayside sensor adds to the physics'
+"""The site's instrument chain: what a real wayside sensor adds to the physics'
 clean signal. Off by default (``instruments.enabled``); the truth topics never pass through it.
 
 Two instrument classes, one for each measured quantity, with defaults from a cited class:

@@ -1,4 +1,4 @@
-"""The plan of a train's passage past the wayside site (issue 12), before any stepping: the
+"""The plan of a train's passage past the wayside site, before any stepping: the
 train cut into groups of trucks that share a window, each group's first step and step count,
 and every check of the train against the scenario (``stepping/passage.py`` steps the plan;
 ``Scenario.check`` runs the checks at load time).

@@ -46,7 +46,7 @@ def _assembled(track, n_units: int):
 
 class CoupledSystem:
     """The track window and the vehicles on it: by default the scenario's one truck; with
-    ``trucks`` a group of trucks (issue 12: adjacent trucks of coupled cars stand a few
+    ``trucks`` a group of trucks (adjacent trucks of coupled cars stand a few
     metres apart and interact through the rails), each its own 10-DOF vehicle, sharing one
     window that grows by their span. ``roll_offset_m``: travel rolled before this run's
     start (the wheels' defects are phased from the train's start)."""

@@ -1,7 +1,7 @@
 """Campaign benchmark (``rail-dyn bench --campaign N``): ``flat_speed_sweep`` on a grid of
 about N cases (:func:`sweep_spec`: the same ranges, so the same mix of run lengths) in one
 process, then on a 2-worker LocalCluster, cases per minute and
-their ratio, wall time (the claim of issue 14: >= 1.8x on 2 cores), and the scheduler's
+their ratio, wall time (the claim of >= 1.8x on 2 cores), and the scheduler's
 overhead per task (empty tasks). A measurement, never a test assertion."""
 
 from __future__ import annotations
@@ -70,7 +70,7 @@ def sweep_spec(n: int):
 
 def run_scaling_bench(ns, workers: int = 2, say=print) -> list[dict]:
     """The LocalCluster on flat_speed_sweep grids of each size in ``ns``: wall time a case,
-    the cluster's start included (cost per case flat from 10 to 1,000 cases: issue 14)."""
+    the cluster's start included (cost per case flat from 10 to 1,000 cases)."""
     from .campaign_runner import run_campaign
     rows = []
     with tempfile.TemporaryDirectory(prefix="rail_dyn_bench_scaling_") as tmp:

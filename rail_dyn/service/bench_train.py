@@ -1,7 +1,7 @@
 """Train benchmark (``rail-dyn bench --train 10,30,100``): unit trains of N loaded 286k
 cars (unit_train_100's cars and defect population) past the wayside site at 100 km/h,
 ``rail-dyn run``'s path to a bag, at the default output rate; CPU time per car (the claim of
-issue 12: constant from 10 to 100 cars). A measurement, never a test assertion. Outer layer:
+constant from 10 to 100 cars). A measurement, never a test assertion. Outer layer:
 drives the train service and a bag writer."""
 
 from __future__ import annotations

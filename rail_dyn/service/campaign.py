@@ -1,4 +1,4 @@
-"""Campaigns (issue 14): a base scenario and the axes to sweep, expanded into independent
+"""Campaigns: a base scenario and the axes to sweep, expanded into independent
 cases, each run and scored in memory (no bag unless asked) into one row per wheel passage.
 
 A SPEC (YAML):

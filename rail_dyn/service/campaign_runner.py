@@ -1,4 +1,4 @@
-"""Running a campaign's cases on Dask (issue 14) into a Parquet dataset, resumable.
+"""Running a campaign's cases on Dask into a Parquet dataset, resumable.
 
 ``run_campaign(spec, out_dir)`` starts a ``dask.distributed.LocalCluster`` (one worker
 process per core, one thread each, BLAS single-threaded), or connects to ``scheduler``
@@ -264,7 +264,7 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path, *, scheduler: Optional
     if serial or not todo:
         # BLAS single-threaded, as on the workers: the modal kernel's block tables come from
         # BLAS products whose round-off depends on the thread count (1e-10 of a peak after a
-        # run: measured, also before issue 12), and a campaign's rows must not
+        # run: measured), and a campaign's rows must not
         with one_blas_thread():
             for c in todo:
                 finished(c, _worker_case(spec, c, bag_root))

@@ -887,13 +887,13 @@ def build_parser() -> argparse.ArgumentParser:
                    "baseline, best kept (default 3)")
     s.add_argument("--campaign", type=int, metavar="N",
                    help="flat_speed_sweep on a grid of about N cases, one process against a "
-                   "2-worker LocalCluster (issue 14)")
+                   "2-worker LocalCluster")
     s.add_argument("--campaign-scaling", metavar="NS",
                    help="flat_speed_sweep grids of these case counts (e.g. 10,100,1000) on a "
-                   "2-worker LocalCluster: wall time a case (issue 14)")
+                   "2-worker LocalCluster: wall time a case")
     s.add_argument("--train", metavar="CARS",
                    help="trains of these car counts (e.g. 10,30,100) past the wayside site to "
-                   "a bag: CPU time per car (issue 12)")
+                   "a bag: CPU time per car")
     s.add_argument("--end-to-end", action="store_true",
                    help="the paths users run (run(), rail-dyn run to a bag, --transport dds, "
                    "the rclpy node's publishers), each against stepping-only of its scenario")

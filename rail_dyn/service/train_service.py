@@ -1,4 +1,4 @@
-"""The simulator service for a whole train (issue 12): the passage's samples
+"""The simulator service for a whole train: the passage's samples
 (``passage.py``) as the same wayside messages as the one-truck service, plus the truth and
 the AEI reader's messages, to the same sinks (bag, DDS, rclpy publishers).
 

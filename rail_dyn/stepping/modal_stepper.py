@@ -26,7 +26,7 @@ class TrackLayoutMirror:
 
 
 _BASES: "OrderedDict[str, ModalBasis]" = OrderedDict()  # decompositions, by matrices + options
-#: block tables by basis, step and rows: the trucks of a train's groups share them (issue 12;
+#: block tables by basis, step and rows: the trucks of a train's groups share them (
 #: 1-2 s each to build at a two-truck window)
 _TABLES: OrderedDict = OrderedDict()
 
@@ -48,7 +48,7 @@ def _cached_basis(M, C, K, cutoff_hz, zone, mirror) -> tuple[ModalBasis, str]:
     if k not in _BASES:  # in memory, else on disk (basis_cache.py), else computed
         _BASES[k] = load_or_compute(
             k, lambda: modal_basis(M, C, K, cutoff_hz, zone, mirror))
-        while len(_BASES) > 6:  # a train's lone and paired windows, narrow and wide (issue 12)
+        while len(_BASES) > 6:  # a train's lone and paired windows, narrow and wide
             _BASES.popitem(last=False)
     _BASES.move_to_end(k)
     return _BASES[k], k

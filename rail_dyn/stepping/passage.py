@@ -1,4 +1,4 @@
-"""A whole train past the wayside site, by groups of trucks (issue 12).
+"""A whole train past the wayside site, by groups of trucks.
 
 Trucks interact through the rails only where their axles are close: the facing trucks of two
 coupled cars (axles about 2 m apart) share a window, while the two trucks of one car (facing

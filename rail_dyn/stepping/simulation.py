@@ -53,7 +53,7 @@ class Simulation:
 
     def __init__(self, scenario: Scenario, trucks=None, roll_offset_m: float = 0.0):
         """``trucks``: the vehicles on the window (``system.TruckPlacement`` list; default the
-        scenario's one truck); ``roll_offset_m``: travel rolled before the start (issue 12:
+        scenario's one truck); ``roll_offset_m``: travel rolled before the start (:
         a group of a train's trucks started near the site keeps its defects' phases)."""
         if scenario.train is not None and trucks is None:
             from ..model.errors import ScenarioError

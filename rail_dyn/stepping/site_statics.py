@@ -1,5 +1,5 @@
 """What the wayside sensors read of wheels outside a group's simulated stretch: the
-quasi-static reading of their static loads rolling past a track at rest (issue 12).
+quasi-static reading of their static loads rolling past a track at rest.
 
 A train's groups of trucks are simulated only near the site (``model/passage_plan.py``:
 ``LEAD_M`` before its first sensor, ``TAIL_M`` beyond its last). Before and after, a group's

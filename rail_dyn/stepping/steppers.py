@@ -1,5 +1,5 @@
 """The ways to step a :class:`~rail_dyn.stepping.simulation.Simulation`, one class each behind one
-small interface (issue 12: the kernels were set up and dispatched by ``Simulation`` itself).
+small interface (the kernels were set up and dispatched by ``Simulation`` itself).
 
 A stepper advances the Simulation's state (track ``u, v, a``, vehicles ``uv, vv, av``, the
 running peak and minimum forces) and owns whatever else its kernel needs:

@@ -1,4 +1,4 @@
-"""Naming detected axles from an AEI reader's consist (issue 12): the k-th axle a rail's
+"""Naming detected axles from an AEI reader's consist: the k-th axle a rail's
 cribs saw is the train's k-th axle, and the reader's car events say how many axles each
 car has. No ROS, no I/O: the live detector node and the offline scoring feed it the same
 events (``wayside/aei`` statuses' values)."""

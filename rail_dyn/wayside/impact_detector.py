@@ -36,7 +36,7 @@ class DetectorParams:
     presence_n: float = param(10e3, gt=0, unit="N", doc="crib load above which a wheel is taken "
                               "to be in the crib",
                               source="below an empty 286k freight car's wheel (49,400 lb "
-                                     "light weight: 27 kN a wheel; issue 12: was 30 kN, which "
+                                     "light weight: 27 kN a wheel; was 30 kN, which "
                                      "lost empty cars and shifted the axle count)")
     gain: float = param(1.0, gt=0, unit="-", doc="calibration gain on the crib loads (static "
                         "calibration, AAR S-6101)")

@@ -1,4 +1,4 @@
-"""The wayside sensors' instrument chain, streaming (issue 14; parameters and equations in
+"""The wayside sensors' instrument chain, streaming (parameters and equations in
 ``model/instruments.py``): clean sample blocks in, measured ones out, block after block with
 the filters' and noise generators' state carried, so that the result does not depend on how
 a run is cut into blocks (a paced node and ``rail-dyn run`` give the same bytes).

@@ -5,7 +5,8 @@
 // server's info, its channels, its time and the close. Usage:
 //   node client.js ws://127.0.0.1:8765 [--topics a,b] [--stall-after N] [--max N]
 // --stall-after N: after N messages stop reading the socket (a client that has stalled).
-// --count: decode every message but write only the close line with the count.
+// --count: decode every message but write only the close line with the count (a reader
+// that keeps up: a pipe nobody reads would stall Node's synchronous writes).
 "use strict";
 const { FoxgloveClient } = require("@foxglove/ws-protocol");
 const { parse } = require("@foxglove/rosmsg");
@@ -45,7 +46,7 @@ client.on("advertise", (channels) => {
     readers.set(id, { topic: ch.topic, schemaName: ch.schemaName, reader });
   }
 });
-client.on("time", (t) => out({ event: "time", timestamp: t.timestamp }));
+client.on("time", (t) => { if (!countOnly) out({ event: "time", timestamp: t.timestamp }); });
 client.on("message", ({ subscriptionId, timestamp, data }) => {
   const r = readers.get(subscriptionId);
   if (!r) return;

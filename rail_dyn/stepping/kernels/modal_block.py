@@ -39,8 +39,8 @@ from .modal import _contacts, _residual, _wheel_rows
 # keeps a scalar copy for when they might; under fastmath (reassociation, fused multiply-add)
 # the two copies round differently, so the results hung on where the arrays happened to lie in
 # memory (measured: bags of two identical runs differed from a few thousand steps on, and a
-# kernel compiled in the process gave other numbers than the same kernel from numba's cache;
-# issue 13). Without fastmath _start_part's sums are not vectorised: 5 % on the block kernel's
+# kernel compiled in the process gave other numbers than the same kernel from numba's
+# cache). Without fastmath _start_part's sums are not vectorised: 5 % on the block kernel's
 # time a step (measured), where splitting them into a read-only loop cost 19 %. _push12 kept
 # fastmath: repeatable with it (measured), and it is the inner loop of the convolution.
 

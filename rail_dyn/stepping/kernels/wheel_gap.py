@@ -1,7 +1,7 @@
 """The wheel gap of ``model.contact.ContactModel.wheel_gap_many`` in one numba loop: the radius
 deviation of ``defects.WheelSurface.deviation`` and the fixed point on the polar ray, point by
 point instead of a dozen array passes. The numba kernels' geometry (``Simulation._geometry``)
-uses it; an out-of-round wheel needs it at every step (issue 12: 24 % of a train's stepping
+uses it; an out-of-round wheel needs it at every step (24 % of a train's stepping
 was these passes). Same equations and order of operations as the NumPy code, which stays the
 reference (and the path without numba); a test holds the two to 1e-13 m."""
 
