@@ -5,7 +5,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 OUT ?= out
 
-.PHONY: demo test test-fast validation params clean example-bag
+.PHONY: demo test test-fast validation params reference clean example-bag
 
 $(VENV)/.installed: setup.py
 	$(PYTHON) -m venv $(VENV)
@@ -50,6 +50,10 @@ test-fast: $(VENV)/.installed
 
 validation: $(VENV)/.installed
 	$(PY) -m rail_dyn.validation.report --out docs
+
+# the generated reference pages (a test checks them current)
+reference: $(VENV)/.installed
+	$(PY) -m rail_dyn.service.reference_docs docs/reference
 
 params: $(VENV)/.installed
 	$(VENV)/bin/rail-dyn params > config/paper_parameters.yaml

@@ -9,7 +9,8 @@ from .qos import CLOCK_QOS, Qos, reliable
 
 __all__ = ["Topic", "simulator_topics", "resolve", "namespace_problem", "WHEELS", "IMPACTS",
            "DIAGNOSTICS", "SLEEPERS", "CRIBS", "impacts_topic", "INPUT_DEPTH", "SUBSCRIBER_DEPTH",
-           "TRUTH_FORCES", "TRUTH_WHEELS", "TRUTH_DEFECTS", "AEI", "STATUS", "ACK", "SITE"]
+           "TRUTH_FORCES", "TRUTH_WHEELS", "TRUTH_DEFECTS", "AEI", "STATUS", "ACK", "SITE",
+           "TOPIC_DOCS"]
 
 WHEELS = ("w1_left", "w1_right", "w2_left", "w2_right")
 DIAGNOSTICS = "diagnostics"
@@ -119,3 +120,40 @@ def simulator_topics(namespace: str, rail_sensors, sleeper_sensors, crib_sensors
     t[STATUS] = Topic(resolve(namespace, STATUS), "diagnostic_msgs/msg/DiagnosticArray",
                       reliable(10))
     return t
+
+
+#: what each topic carries, by name relative to the namespace (``*``: one sensor's name);
+#: the reference page (docs/reference/topics.md) is made from it
+TOPIC_DOCS = {
+    "/clock": "simulated time",
+    "wheels/*/contact_force": "`wrench.force.z`: the wheel's normal contact force, N "
+                              "(compression positive, the rail's push on the wheel), frame "
+                              "`<wheel>_contact`; w1 is the leading wheelset",
+    "wayside/*/imu/data_raw": "rail acceleration (`linear_acceleration.z`, z up, m/s^2) of a "
+                              "rail accelerometer or a crib's accelerometer; orientation and "
+                              "angular velocity unreported (covariance[0] = -1)",
+    SLEEPERS: "per instrumented sleeper and rail seat (`sleeper_2/left`, ...): position = "
+              "rail-seat displacement (m, z up), velocity (m/s), effort = rail-seat (pad) "
+              "force (N, compression positive)",
+    CRIBS: "per crib circuit (`crib_3_left`, ...): effort = vertical load on the rail between "
+           "the crib's two shear gauges (N)",
+    STATUS: "the run's status: `stepping`, then `finished`, `stopped` (WARN) or why it "
+            "diverged (ERROR), with simulated time, dt, steps, the scenario and, at the end, "
+            "`samples_published`; what detectors listen to",
+    "/diagnostics": "the same status on the absolute name diagnostic_aggregator listens to, "
+                    "`hardware_id` = the simulator's fully qualified node name",
+    SITE: "the site's layout, once at the start: a status a sensor (kind, rail, chainage, a "
+          "crib's gauge sections) and one named `site` (sleeper spacing, rail mass)",
+    TRUTH_DEFECTS: "every wheel's defects (kind, size, shape, place on the tread), once at the "
+                   "start: the truth a detector's scoring classifies",
+    TRUTH_FORCES: "a train: the contact forces of the wheels simulated at each sample "
+                  "(names `car/axle/side`, effort N, position chainage m)",
+    TRUTH_WHEELS: "a train: each wheel's passage over the zone as simulated (true peak, "
+                  "nominal, level), once its group of trucks has passed",
+    AEI: "a train: what an AEI tag reader gives (train start, each car as it reaches the "
+         "site, train end)",
+    IMPACTS: "the impact detector's verdicts: a status a wheel passage (wheel_id, side, "
+             "peak_kn, nominal_kn, impact_ratio, speed_kmh, time_s; OK, WARN at 65 kips or "
+             "ratio 3, ERROR at 90 kips), then a run summary",
+    ACK: "consumers in lock step: key their name, value `\"<last stamp ns> <queue depth>\"`",
+}

@@ -276,7 +276,7 @@ def test_killed_run_is_readable_and_recoverable(tmp_path):
     assert info["message_count"] == n
 
 
-#: what each folder of rail_dyn may import (besides itself): the layers of README "Layout"
+#: what each folder of rail_dyn may import (besides itself): the layers of docs/architecture.md
 LAYERS = {"model": set(), "stepping": {"model"}, "wayside": {"model"},
           "validation": {"model", "stepping", "wayside", "service"}}
 OUTSIDE = ("msg_adapters", "rclpy", "cyclonedds")  # the service and ros folders' only
@@ -307,7 +307,7 @@ def _imports(path: Path) -> list[str]:
 
 def test_layers_import_only_downwards():
     """model knows nothing of stepping, the detector or ROS; stepping and the detector only of
-    the model; only service/ and ros/ touch msg_adapters, rclpy or DDS (README "Layout")."""
+    the model; only service/ and ros/ touch msg_adapters, rclpy or DDS (docs/architecture.md)."""
     seen = set()
     for folder, allowed in LAYERS.items():
         for p in (ROOT / "rail_dyn" / folder).rglob("*.py"):

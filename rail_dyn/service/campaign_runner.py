@@ -33,7 +33,7 @@ from ..model.errors import RailDynError
 from ..stepping.blas_threads import one_blas_thread
 from .campaign import CampaignSpec, run_case
 
-__all__ = ["run_campaign", "CampaignSummary", "read_results"]
+__all__ = ["run_campaign", "CampaignSummary", "read_results", "ROW_COLUMNS", "COLUMN_DOCS"]
 
 #: a worker's BLAS and numba: one thread (one worker a core)
 _ONE_THREAD = {v: "1" for v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS",
@@ -95,6 +95,57 @@ ROW_COLUMNS = ("detector", "detector_name", "key", "car", "axle", "side", "car_t
                "true_condition", "defects", "defect_count", "defect_kind", "defect_size_m",
                "coverage", "defect_observable", "defect_struck_in", "true_circuit_peak_kn",
                "circuit_error_pct")
+
+
+#: what each column holds (docs/reference/columns.md is made from it; ``*``: a family)
+COLUMN_DOCS = {
+    "case_id": "the case's identity: a hash of its scenario overrides, detectors and scoring",
+    "case_index": "the case's place in the spec's expansion",
+    "detector": "the detector's label (a variant of a swept detector parameter: "
+                "label[param=value])",
+    "detector_name": "the detector as named in the spec (crib, or path.py:Class, "
+                     "package.module:Class)",
+    "key": "the wheel as reports name it: axle_<k>/<side> for one truck, car/axle/side for a "
+           "train; empty for a phantom passage",
+    "car": "a train's car, 1 = the leading car (null for one truck)",
+    "axle": "the axle: 1-2 of one truck, 1-4 within a train's car",
+    "side": "left or right",
+    "car_type": "a train's car type (consist.CAR_TYPES)",
+    "load": "a train's car: loaded or empty",
+    "wheel": "the detector's own name for the wheel",
+    "level": "what the detector said: OK, WARN, ERROR, or MISSED (no passage for this wheel)",
+    "peak_kn": "the detector's peak load, kN",
+    "nominal_kn": "the detector's nominal (static) load, kN",
+    "impact_ratio": "peak / nominal as the detector read them",
+    "speed_kmh": "the detector's speed estimate, km/h",
+    "time_s": "when the detector saw the wheel, s of simulated time",
+    "true_peak_kn": "load truth: the wheel's largest contact force while in the zone, kN",
+    "true_nominal_kn": "the wheel's static load, kN",
+    "error_pct": "(peak_kn - true_peak_kn) / true_peak_kn, %",
+    "true_load_level": "the level true_peak_kn deserves (OK, WARN >= 65 kips, ERROR >= 90 "
+                       "kips)",
+    "true_condition": "condition truth: sound, below_limit or condemnable by the wheel's "
+                      "defects against their limits; no_wheel for a phantom",
+    "defects": "the wheel's defects in words",
+    "defect_count": "how many defects the wheel has",
+    "defect_kind": "the kind of its largest defect (wheel_flat, wheel_shelling, "
+                   "out_of_round, ...; empty when sound)",
+    "defect_size_m": "its largest defect's size, m (a flat's length, shelling's length, "
+                     "out-of-round amplitude)",
+    "coverage": "the share of the wheel's circumference that rolled inside a measuring "
+                "circuit",
+    "defect_observable": "whether its flat or shelling struck inside a circuit at this site",
+    "defect_struck_in": "which circuits its flat or shelling struck in",
+    "true_circuit_peak_kn": "the most the circuits read of the wheel's own force alone (its "
+                            "force x the circuit's static weight at its place), kN",
+    "circuit_error_pct": "(peak_kn - true_circuit_peak_kn) / true_circuit_peak_kn, %",
+    "axis.*": "the case's value of a swept scenario key (the spec's axes)",
+    "detector.*": "the value of a swept detector parameter (axes detector.<label>.<param>)",
+    "traffic.*": "a traffic day's train: train_index (0-based, in order of arrival), "
+                 "train_kind (unit, manifest), cars, loaded_cars, hour (arrival, h)",
+    "run.*": "the case's run: steps, dt_s, kernel, wall_s, cpu_s, sim_cpu_s, detect_cpu_s, "
+             "speed_kmh (the scenario's), true_peak_kn_any (largest force anywhere)",
+}
 
 
 def _write_case(out: Path, spec: CampaignSpec, case, result: dict) -> None:
