@@ -6,7 +6,6 @@ run, or checked without running where they take minutes or need ROS 2's own tool
 import os
 import re
 import shlex
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -105,10 +104,11 @@ def _blocks(page: Path):
 #: commands shown but not run here: ROS 2's own tools (no wheels), the workspace set-up, make
 NOT_HERE = ("ros2 ", "colcon ", "rosdep ", "mkdir -p ~/ws", "cd ~/ws", "source ", "pip ",
             "make ", "git ")
-#: minutes of CPU each: checked (inputs loaded, every case built) without running
+#: minutes of CPU each, or the rclpy nodes (run end to end by test_ros_nodes and
+#: test_foxglove): checked (parsed, inputs loaded, every case built) without running
 LONG = ("campaign detector_comparison", "campaign site_layout_study", "campaign site_pod_study",
         "campaign site_day", "campaign flat_speed_sweep", "run unit_train_100",
-        "run short_mixed_5")
+        "run short_mixed_5", "rail-dyn wayside")
 #: after a long command: what reads its output
 NEEDS_LONG = ("evaluate out/cmp", "plot-campaign out/cmp", "evaluate out/layout",
               "plot-campaign out/layout", "evaluate out/pod", "evaluate out/day",
@@ -153,11 +153,8 @@ def test_the_commands_of_the_readme_and_the_tutorials_run(tmp_path, page):
         if any(k in line for k in LONG):
             _check_long(line)
             continue
-        if line.startswith("rail-dyn wayside") and shutil.which("rail-dyn") and \
-                subprocess.run([sys.executable, "-c", "import rclpy"]).returncode:
-            continue  # the rclpy nodes need the ros extra
-        if line.startswith("rail-dyn campaign"):  # the tutorial's own: one draw a point
-            line += " --set repeat=1"
+        if line.startswith("rail-dyn campaign"):  # the tutorial's own: two of its points
+            line += " --set repeat=1 --set 'axes.speed_kmh=[80.0]'"
         r = subprocess.run(_shorter(line), shell=True, cwd=tmp_path, env=env,
                            capture_output=True, text=True, timeout=900)
         assert r.returncode == 0, f"{page.name}: {line}\n{r.stdout[-2000:]}{r.stderr[-3000:]}"
@@ -170,3 +167,11 @@ def test_the_commands_of_the_readme_and_the_tutorials_run(tmp_path, page):
         assert r.returncode == 0, f"{page.name}: python block\n{r.stderr[-3000:]}"
         ran += 1
     assert ran >= 2, f"{page.name}: only {ran} commands ran"
+
+
+def test_package_xml_setup_py_the_module_and_the_changelog_carry_one_version():
+    import rail_dyn
+    xml = re.search(r"<version>([^<]+)</version>", (ROOT / "package.xml").read_text()).group(1)
+    setup = re.search(r'version="([^"]+)"', (ROOT / "setup.py").read_text()).group(1)
+    top = re.search(r"^## (\S+)", (ROOT / "CHANGELOG.md").read_text(), re.M).group(1)
+    assert xml == setup == rail_dyn.__version__ == top, (xml, setup, rail_dyn.__version__, top)

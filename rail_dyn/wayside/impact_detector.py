@@ -306,7 +306,9 @@ class StreamingDetector:
         self._load.append(np.asarray(load, dtype=float))
         self._acc.append(np.full(len(self.names), np.nan) if accel is None
                          else np.asarray(accel, dtype=float))
-        loaded = bool(np.nanmax(np.nan_to_num(self._load[-1], nan=0.0)) > self.params.presence_n)
+        # a NaN channel compares False, as a missing load (presence_n > 0); one comparison
+        # instead of nan_to_num + nanmax: a fifth of a day's CPU went to those two
+        loaded = bool((self._load[-1] > self.params.presence_n).any())
         if loaded:
             self._active, self._quiet_since = True, None
             return []
