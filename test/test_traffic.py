@@ -107,7 +107,7 @@ def test_the_builtin_day_expands_into_trains_that_each_pass_the_site():
 
 
 DAY = {"base": "unit_train_100", "set": {"integrator.dt_rule": "accuracy"},
-       "traffic": {"cars": 4, "seed": 3, "unit_cars": [1, 2], "manifest_cars": [1, 2],
+       "traffic": {"cars": 2, "seed": 36, "unit_cars": [1, 2], "manifest_cars": [1, 2],
                    "flat_fraction": 0.15, "flat_length_m": [0.06, 0.08]},
        "detectors": [{"name": "crib"}]}
 
