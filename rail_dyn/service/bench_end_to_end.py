@@ -55,6 +55,10 @@ E2E_CASES = [("run() every step", "paper_wheel_flat", {"speed_kmh": 160.0}, "run
              ("run() 10 kHz", "paper_wheel_flat",
               {"speed_kmh": 160.0, "output.rate_hz": 10_000.0}, "run"),
              ("rail-dyn run -> bag", "wayside_wheel_flat", {}, "bag"),
+             # the accuracy-chosen step (twice the paper's): the same messages a simulated
+             # second for half the steps, so the messages' share of a run grows
+             ("bag, dt_rule accuracy", "wayside_wheel_flat",
+              {"integrator.dt_rule": "accuracy"}, "bag"),
              ("--transport dds", "wayside_wheel_flat", {}, "dds"),
              ("rclpy node publishers", "wayside_wheel_flat", {}, "rclpy")]
 
