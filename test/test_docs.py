@@ -153,8 +153,10 @@ def test_the_commands_of_the_readme_and_the_tutorials_run(tmp_path, page):
         if any(k in line for k in LONG):
             _check_long(line)
             continue
-        if line.startswith("rail-dyn campaign"):  # the tutorial's own: two of its points
-            line += " --set repeat=1 --set 'axes.speed_kmh=[80.0]'"
+        if line.startswith("rail-dyn campaign"):  # the tutorial's own: one of its points,
+            # in this process (the LocalCluster's start is tested by test_campaign)
+            line += (" --set repeat=1 --set 'axes.speed_kmh=[80.0]' --set "
+                     "'axes.defects.0.length_m=[0.08]' --serial")
         r = subprocess.run(_shorter(line), shell=True, cwd=tmp_path, env=env,
                            capture_output=True, text=True, timeout=900)
         assert r.returncode == 0, f"{page.name}: {line}\n{r.stdout[-2000:]}{r.stderr[-3000:]}"
