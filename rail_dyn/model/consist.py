@@ -125,15 +125,8 @@ class DefectPopulation:
                                                         "amplitudes (first order)")
 
     def check(self, path: str) -> None:
-        for name in ("flat_length_m", "shelling_depth_m", "out_of_round_amplitude_m"):
-            lo_hi = getattr(self, name)
-            if len(lo_hi) != 2 or lo_hi[0] > lo_hi[1]:
-                raise ScenarioError(f"{path}.{name}: got {list(lo_hi)}; allowed: [min, max] "
-                                    f"with min <= max")
-        total = self.flat_fraction + self.shelling_fraction + self.out_of_round_fraction
-        if total > 1:
-            raise ScenarioError(f"{path}: the fractions add to {total:g}; allowed: <= 1 (a "
-                                f"wheel draws at most one defect)")
+        check_draws(self, path, ("flat_length_m", "shelling_depth_m",
+                                 "out_of_round_amplitude_m"), "the fractions")
 
     def draw(self, n_cars: int, circumference_m: float) -> list[dict]:
         """The population as consist defect mappings, reproducible from ``seed``."""
@@ -161,6 +154,20 @@ class DefectPopulation:
                                     "amplitudes_m": [lo + size * (hi - lo)],
                                     "phases_deg": [float(pos * 360.0)]})
         return out
+
+
+def check_draws(spec, path: str, ranges: tuple, what: str) -> None:
+    """A seeded draw's spec: each of ``ranges`` a [min, max] pair, and its flat, shelling and
+    out-of-round fractions (``what`` names them in the message) adding to at most 1."""
+    for name in ranges:
+        lo_hi = getattr(spec, name)
+        if len(lo_hi) != 2 or lo_hi[0] > lo_hi[1]:
+            raise ScenarioError(f"{path}.{name}: got {list(lo_hi)}; allowed: [min, max] "
+                                f"with min <= max")
+    total = spec.flat_fraction + spec.shelling_fraction + spec.out_of_round_fraction
+    if total > 1:
+        raise ScenarioError(f"{path}: {what} add to {total:g}; allowed: <= 1 (a wheel draws "
+                            f"at most one defect)")
 
 
 @dataclass(frozen=True)

@@ -19,8 +19,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .consist import CAR_TYPES
-from .errors import ScenarioError
+from .consist import CAR_TYPES, check_draws
 from .schema import build, param
 
 __all__ = ["TrafficSpec", "DayTrain", "traffic_spec", "day_trains", "describe_day"]
@@ -78,15 +77,8 @@ class TrafficSpec:
                                          source="assumption")
 
     def check(self, path: str) -> None:
-        for name in ("unit_cars", "manifest_cars", "speed_kmh_range", "flat_length_m"):
-            lo_hi = getattr(self, name)
-            if len(lo_hi) != 2 or lo_hi[0] > lo_hi[1]:
-                raise ScenarioError(f"{path}.{name}: got {list(lo_hi)}; allowed: [min, max] "
-                                    f"with min <= max")
-        total = self.flat_fraction + self.shelling_fraction + self.out_of_round_fraction
-        if total > 1:
-            raise ScenarioError(f"{path}: the defect fractions add to {total:g}; allowed: "
-                                f"<= 1 (a wheel draws at most one defect)")
+        check_draws(self, path, ("unit_cars", "manifest_cars", "speed_kmh_range",
+                                 "flat_length_m"), "the defect fractions")
 
 
 def traffic_spec(data: Any, path: str = "traffic") -> TrafficSpec:
