@@ -6,14 +6,20 @@ and over a block of L <= N steps the modal recursion eta <- lam eta + mu (b_n + 
 (exactly, it is linear) into three parts:
 
 * the free response of the block's starting state at the wheel DOFs, every step of the block:
-  one product (rows x modes) @ (modes x N) with E[k, l] = pred_k lam_k^l;
+  its modal factors X_l = pred lam^l zeta (N x modes, elementwise), then one product
+  X @ P_rows^T (N x modes) @ (modes x rows);
 * the response inside the block to the block's own loads: a short convolution with the
   Markov parameters H_l = Re(P diag(g_l) P^T) of the wheel rows (12 x 12 per lag, cheap);
-* the state at the block's end: one product (rows x N) @ (N x modes) with the weights
-  w_l = mu (lam^l + lam^(l-1)) of each load in the block.
+* the state at the block's end: the block's loads in modal coordinates, one product
+  B = F @ P_rows (N x rows) @ (rows x modes), then eta = lam^(L-1) zeta + sum_l w_l B_l with
+  the weights w_l = mu (lam^l + lam^(l-1)) of each load in the block, and b = B_0.
 
 Per step that is about the arithmetic of the per-step kernel, but in BLAS level 3 instead of
-bandwidth-bound passes over the modes. The contact and the vehicle are stepped as there.
+bandwidth-bound passes over the modes; the elementwise work is (L + rows) x modes a block,
+not rows x modes a block and pass (a block ends at each output step that records the modal
+state, every 5-6 steps at 10 kHz: measured 0.73-0.77x the kernel's time a step of a train's
+group with its sensors recorded, against reducing over the modes row by row).
+The contact and the vehicle are stepped as there.
 
 Two mode groups ("parts") are stepped side by side: with the mirror symmetry the symmetric
 and the antisymmetric modes (inputs q_left + q_right and q_left - q_right on the left rail's
@@ -34,101 +40,76 @@ from numba import njit
 from .common import first_element, record_forces, record_modal, record_row, vehicle_step
 from .modal import _contacts, _residual, _wheel_rows
 
-# The loops over the modes that store (_start_part, _end_part) are compiled without fastmath.
-# LLVM vectorises a storing loop behind a run-time check that its arrays do not overlap and
-# keeps a scalar copy for when they might; under fastmath (reassociation, fused multiply-add)
-# the two copies round differently, so the results hung on where the arrays happened to lie in
-# memory (measured: bags of two identical runs differed from a few thousand steps on, and a
-# kernel compiled in the process gave other numbers than the same kernel from numba's
-# cache). Without fastmath _start_part's sums are not vectorised: 5 % on the block kernel's
-# time a step (measured), where splitting them into a read-only loop cost 19 %. _push12 kept
-# fastmath: repeatable with it (measured), and it is the inner loop of the convolution.
+# The loops over the modes are compiled without fastmath. LLVM vectorises a storing loop
+# behind a run-time check that its arrays do not overlap and keeps a scalar copy for when they
+# might; under fastmath (reassociation, fused multiply-add) the two copies round differently,
+# so results hung on where the arrays happened to lie in memory (measured: bags of two
+# identical runs differed from a few thousand steps on). None of these loops reduces over
+# the modes (the sums over modes are BLAS products, whose order does not depend on where the
+# arrays lie), so without fastmath both copies give the same bits and the loops still
+# vectorise. Per block they touch (L + rows) x modes numbers once; the block's products over
+# the wheel rows (L x rows x modes) are BLAS level 3. _push12 keeps fastmath: repeatable
+# with it (measured), and it is the inner loop of the convolution.
 
 
 @njit(cache=True, fastmath=False)
-def _start_part(k0, k1, er, ei, br, bi, lam_r, lam_i, mu_r, mu_i, pred_r, pred_i, predb_r,
-                predb_i, Pr, Pi, brow, zr, zi, c0r, c0i, Zt, y1):
-    """zeta = lam eta + mu b (kept in zr, zi); y1 = Re(P c_0); Zt = [Re(P zeta), -Im(P zeta)]
-    over the part's modes [k0, k1), rows ``brow`` (six rows a pass)."""
+def _gather_rows(k0, k1, Pr, Pi, brow, Pg, Ph):
+    """The part's modes [k0, k1) of the wheel rows ``brow`` of P, contiguous:
+    Pg = [Re P, -Im P] (for Re(P x)) and Ph = [Re P, Im P] (for P^T F), rows x 2 modes."""
+    mp = k1 - k0
+    for r in range(brow.shape[0]):
+        q = brow[r]
+        for kk in range(mp):
+            pr, pi = Pr[q, k0 + kk], Pi[q, k0 + kk]
+            Pg[r, kk] = pr
+            Pg[r, mp + kk] = -pi
+            Ph[r, kk] = pr
+            Ph[r, mp + kk] = pi
+
+
+@njit(cache=True, fastmath=False)
+def _start_part(k0, k1, L, er, ei, br, bi, lam_r, lam_i, mu_r, mu_i, pred_r, pred_i,
+                predb_r, predb_i, E, zr, zi, c0, X):
+    """zeta = lam eta + mu b (kept in zr, zi); c0 = [Re, Im](pred eta + pred_b b);
+    X[l] = [Re, Im](pred lam^l zeta), l < L - 1: the free response's modal factors over the
+    part's modes [k0, k1) (Re(P c0) and X @ Pg^T give it at the wheel rows)."""
     mp = k1 - k0
     for k in range(k0, k1):
+        kk = k - k0
         xr, xi, yr, yi = er[k], ei[k], br[k], bi[k]
         zr[k] = lam_r[k] * xr - lam_i[k] * xi + mu_r[k] * yr - mu_i[k] * yi
         zi[k] = lam_r[k] * xi + lam_i[k] * xr + mu_r[k] * yi + mu_i[k] * yr
-        c0r[k] = pred_r[k] * xr - pred_i[k] * xi + predb_r[k] * yr - predb_i[k] * yi
-        c0i[k] = pred_r[k] * xi + pred_i[k] * xr + predb_r[k] * yi + predb_i[k] * yr
-    for g in range(0, brow.shape[0], 6):
-        q0, q1, q2, q3, q4, q5 = brow[g], brow[g + 1], brow[g + 2], brow[g + 3], \
-            brow[g + 4], brow[g + 5]
-        a0 = a1 = a2 = a3 = a4 = a5 = 0.0
-        for k in range(k0, k1):
-            kk = k - k0
-            cr, ci, xr, xi = c0r[k], c0i[k], zr[k], zi[k]
-            pr, pi = Pr[q0, k], Pi[q0, k]
-            a0 += pr * cr - pi * ci
-            Zt[g, kk] = pr * xr - pi * xi
-            Zt[g, mp + kk] = -(pr * xi + pi * xr)
-            pr, pi = Pr[q1, k], Pi[q1, k]
-            a1 += pr * cr - pi * ci
-            Zt[g + 1, kk] = pr * xr - pi * xi
-            Zt[g + 1, mp + kk] = -(pr * xi + pi * xr)
-            pr, pi = Pr[q2, k], Pi[q2, k]
-            a2 += pr * cr - pi * ci
-            Zt[g + 2, kk] = pr * xr - pi * xi
-            Zt[g + 2, mp + kk] = -(pr * xi + pi * xr)
-            pr, pi = Pr[q3, k], Pi[q3, k]
-            a3 += pr * cr - pi * ci
-            Zt[g + 3, kk] = pr * xr - pi * xi
-            Zt[g + 3, mp + kk] = -(pr * xi + pi * xr)
-            pr, pi = Pr[q4, k], Pi[q4, k]
-            a4 += pr * cr - pi * ci
-            Zt[g + 4, kk] = pr * xr - pi * xi
-            Zt[g + 4, mp + kk] = -(pr * xi + pi * xr)
-            pr, pi = Pr[q5, k], Pi[q5, k]
-            a5 += pr * cr - pi * ci
-            Zt[g + 5, kk] = pr * xr - pi * xi
-            Zt[g + 5, mp + kk] = -(pr * xi + pi * xr)
-        y1[g], y1[g + 1], y1[g + 2], y1[g + 3], y1[g + 4], y1[g + 5] = a0, a1, a2, a3, a4, a5
+        c0[kk] = pred_r[k] * xr - pred_i[k] * xi + predb_r[k] * yr - predb_i[k] * yi
+        c0[mp + kk] = pred_r[k] * xi + pred_i[k] * xr + predb_r[k] * yi + predb_i[k] * yr
+    for ll in range(L - 1):
+        for kk in range(mp):
+            a, b = E[ll, kk], E[ll, mp + kk]
+            xr, xi = zr[k0 + kk], zi[k0 + kk]
+            X[ll, kk] = a * xr - b * xi
+            X[ll, mp + kk] = a * xi + b * xr
 
 
 @njit(cache=True, fastmath=False)
-def _end_part(k0, k1, L, er, ei, br, bi, zr, zi, pow_r, pow_i, Pr, Pi, brow, G, f_last,
-              dr, di):
-    """eta = lam^(L-1) zeta + sum_r P[r] G[r] (G = F @ W, the block's loads weighted),
-    b = P^T F_L: the part's state at the block's end (six rows a pass)."""
+def _end_part(k0, k1, L, er, ei, br, bi, zr, zi, pow_r, pow_i, W, B, dr, di):
+    """eta = lam^(L-1) zeta + sum_l w_l B_l and b = B_0 over the part's modes, where
+    B_l = P^T F_l (B = F @ Ph, the block's loads in modal coordinates, row l: step L - l)."""
     mp = k1 - k0
-    for g in range(0, brow.shape[0], 6):
-        q0, q1, q2, q3, q4, q5 = brow[g], brow[g + 1], brow[g + 2], brow[g + 3], \
-            brow[g + 4], brow[g + 5]
-        f0, f1, f2, f3, f4, f5 = f_last[g], f_last[g + 1], f_last[g + 2], f_last[g + 3], \
-            f_last[g + 4], f_last[g + 5]
-        first = g == 0
-        for k in range(k0, k1):
-            kk = k - k0
-            p0r, p0i, p1r, p1i = Pr[q0, k], Pi[q0, k], Pr[q1, k], Pi[q1, k]
-            p2r, p2i, p3r, p3i = Pr[q2, k], Pi[q2, k], Pr[q3, k], Pi[q3, k]
-            p4r, p4i, p5r, p5i = Pr[q4, k], Pi[q4, k], Pr[q5, k], Pi[q5, k]
-            g0r, g1r, g2r = G[g, kk], G[g + 1, kk], G[g + 2, kk]
-            g3r, g4r, g5r = G[g + 3, kk], G[g + 4, kk], G[g + 5, kk]
-            g0i, g1i, g2i = G[g, mp + kk], G[g + 1, mp + kk], G[g + 2, mp + kk]
-            g3i, g4i, g5i = G[g + 3, mp + kk], G[g + 4, mp + kk], G[g + 5, mp + kk]
-            sr = (p0r * g0r - p0i * g0i + p1r * g1r - p1i * g1i + p2r * g2r - p2i * g2i
-                  + p3r * g3r - p3i * g3i + p4r * g4r - p4i * g4i + p5r * g5r - p5i * g5i)
-            si = (p0r * g0i + p0i * g0r + p1r * g1i + p1i * g1r + p2r * g2i + p2i * g2r
-                  + p3r * g3i + p3i * g3r + p4r * g4i + p4i * g4r + p5r * g5i + p5i * g5r)
-            tr = p0r * f0 + p1r * f1 + p2r * f2 + p3r * f3 + p4r * f4 + p5r * f5
-            ti = p0i * f0 + p1i * f1 + p2i * f2 + p3i * f3 + p4i * f4 + p5i * f5
-            if first:
-                dr[k], di[k], br[k], bi[k] = sr, si, tr, ti
-            else:
-                dr[k] += sr
-                di[k] += si
-                br[k] += tr
-                bi[k] += ti
+    for kk in range(mp):
+        dr[k0 + kk] = 0.0
+        di[k0 + kk] = 0.0
+    for ll in range(L):
+        for kk in range(mp):
+            wr, wi = W[ll, kk], W[ll, mp + kk]
+            xr, xi = B[ll, kk], B[ll, mp + kk]
+            dr[k0 + kk] += wr * xr - wi * xi
+            di[k0 + kk] += wr * xi + wi * xr
     for k in range(k0, k1):
+        kk = k - k0
         ar, ai = pow_r[L - 1, k], pow_i[L - 1, k]
         er[k] = ar * zr[k] - ai * zi[k] + dr[k]
         ei[k] = ar * zi[k] + ai * zr[k] + di[k]
+        br[k] = B[0, kk]
+        bi[k] = B[0, mp + kk]
 
 
 @njit(cache=True, fastmath=True)
@@ -172,14 +153,19 @@ def run_steps_block(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, k_mi
     m0, m1 = k_mid, m - k_mid
     zr = np.empty(m)
     zi = np.empty(m)
-    c0r = np.empty(m)
-    c0i = np.empty(m)
     dr = np.empty(m)
     di = np.empty(m)
-    Zt0 = np.empty((R, 2 * m0))
-    Zt1 = np.empty((R, 2 * m1))
-    G0 = np.empty((R, 2 * m0))
-    G1 = np.empty((R, 2 * m1))
+    c00 = np.empty(2 * m0)
+    c01 = np.empty(2 * m1)
+    X0 = np.empty((N, 2 * m0))   # the free response's modal factors, row l: step l + 2
+    X1 = np.empty((N, 2 * m1))
+    B0 = np.empty((N, 2 * m0))   # the block's loads in modal coordinates, row L - t: step t
+    B1 = np.empty((N, 2 * m1))
+    Pg0 = np.empty((R, 2 * m0))  # the block's wheel rows of P (gathered when they change)
+    Pg1 = np.empty((R, 2 * m1))
+    Ph0 = np.empty((R, 2 * m0))
+    Ph1 = np.empty((R, 2 * m1))
+    gathered = False
     Y0 = np.empty((N, R))      # free response, row l: step t = l + 2 of the block
     Y1 = np.empty((N, R))
     F0 = np.zeros((N, R))      # the block's loads, row L - t: step t
@@ -224,6 +210,10 @@ def run_steps_block(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, k_mi
         for r in range(R):
             if brow[r] != last_brow[r]:
                 changed = True
+        if changed or not gathered:
+            _gather_rows(0, k_mid, Pr, Pi, brow, Pg0, Ph0)
+            _gather_rows(k_mid, m, Pr, Pi, brow, Pg1, Ph1)
+            gathered = True
         if changed:
             for rr in range(R):
                 for ll in range(N):
@@ -232,13 +222,15 @@ def run_steps_block(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, k_mi
                         HbT[1, rr, ll * R + r] = H1[ll, brow[r], brow[rr]]
             last_brow[:] = brow
         # free response of the starting state over the block
-        _start_part(0, k_mid, er, ei, br, bi, lam_r, lam_i, mu_r, mu_i, pred_r, pred_i,
-                    predb_r, predb_i, Pr, Pi, brow, zr, zi, c0r, c0i, Zt0, y1[0])
-        _start_part(k_mid, m, er, ei, br, bi, lam_r, lam_i, mu_r, mu_i, pred_r, pred_i,
-                    predb_r, predb_i, Pr, Pi, brow, zr, zi, c0r, c0i, Zt1, y1[1])
+        _start_part(0, k_mid, L, er, ei, br, bi, lam_r, lam_i, mu_r, mu_i, pred_r, pred_i,
+                    predb_r, predb_i, E0, zr, zi, c00, X0)
+        _start_part(k_mid, m, L, er, ei, br, bi, lam_r, lam_i, mu_r, mu_i, pred_r, pred_i,
+                    predb_r, predb_i, E1, zr, zi, c01, X1)
+        np.dot(Pg0, c00, y1[0])   # y1 = Re(P c_0)
+        np.dot(Pg1, c01, y1[1])
         if L > 1:  # products over the steps of this block only
-            np.dot(E0[:L - 1], Zt0.T, Y0[:L - 1])
-            np.dot(E1[:L - 1], Zt1.T, Y1[:L - 1])
+            np.dot(X0[:L - 1], Pg0.T, Y0[:L - 1])
+            np.dot(X1[:L - 1], Pg1.T, Y1[:L - 1])
         acc[:, :(L + 1) * R] = 0.0
         for t in range(1, L + 1):
             step = step0 + it + t
@@ -290,12 +282,10 @@ def run_steps_block(k_steps, step0, er, ei, br, bi, Pr, Pi, row_of, paired, k_mi
             if rec_ctl[3] == 0:  # outputs without the track state: any step of a block
                 record_row(step, rec_ctl, rec_step, rec_out, force, last_overlap, uv, vv, av)
         # the state at the block's end
-        np.dot(F0[:L].T, W0[:L], G0)
-        np.dot(F1[:L].T, W1[:L], G1)
-        _end_part(0, k_mid, L, er, ei, br, bi, zr, zi, pow_r, pow_i, Pr, Pi, brow, G0, f[0],
-                  dr, di)
-        _end_part(k_mid, m, L, er, ei, br, bi, zr, zi, pow_r, pow_i, Pr, Pi, brow, G1, f[1],
-                  dr, di)
+        np.dot(F0[:L], Ph0, B0[:L])
+        np.dot(F1[:L], Ph1, B1[:L])
+        _end_part(0, k_mid, L, er, ei, br, bi, zr, zi, pow_r, pow_i, W0, B0, dr, di)
+        _end_part(k_mid, m, L, er, ei, br, bi, zr, zi, pow_r, pow_i, W1, B1, dr, di)
         it += L
         if rec_ctl[3] != 0:
             r = record_row(step0 + it, rec_ctl, rec_step, rec_out, force, last_overlap, uv,
