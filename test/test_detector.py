@@ -146,3 +146,53 @@ def test_a_feed_joined_late_reports_whole_wheels_only():
         got = sorted((w.wheel, w.side, w.peak_n, w.nominal_n, w.speed_kmh) for w in out)
         want = sorted((w.wheel, w.side, w.peak_n, w.nominal_n, w.speed_kmh) for w in full)
         assert got == (want if join < first else []), f"joined at {join:.5f} s"
+
+
+def _synthetic_train(trucks: int, seed: int = 3):
+    """Crib loads of ``trucks`` two-axle trucks at 70 km/h over six cribs a rail (0.6 m
+    apart), each wheel a plateau of its load while in a crib, some with a flat's impact
+    spike and an impact wave in an empty crib; noise on every sample. (t, loads, acc,
+    names, chainage)."""
+    rng = np.random.default_rng(seed)
+    v, fs = 70 / 3.6, 10e3
+    names = [f"crib_{k + 1}_{s}" for s in ("left", "right") for k in range(6)]
+    x = np.array([0.3 + 0.6 * k for k in range(6)] * 2)
+    axles = [12.0 * i + a for i in range(trucks) for a in (0.0, 1.78)]
+    t = np.arange(0.0, (axles[-1] + 6.0) / v, 1 / fs)
+    loads = rng.normal(0.0, 1e3, (t.size, 12))
+    for j, d in enumerate(axles):
+        load = rng.uniform(70e3, 160e3)
+        for c in range(12):
+            inside = np.abs(v * t - d - x[c]) < 0.25        # the wheel in crib c
+            loads[inside, c] += load
+        if j % 7 == 3:  # a flat: a spike where it strikes, a wave in the next empty crib
+            i = np.searchsorted(t, (d + 1.0) / v)
+            loads[i:i + 3, 1] += 250e3
+            loads[i:i + 2, 5] += 40e3
+    acc = rng.normal(0.0, 20.0, (t.size, 12))
+    return t, loads, acc, names, list(x)
+
+
+def test_streaming_fed_sample_by_sample_or_at_once_equals_the_batch_detector():
+    """The streaming detector keeps each crib's final pulses and reads only what came since
+    (linear in a train's samples): fed sample by sample, fed the whole arrays at once
+    (``feed_many``), or run once on the whole history (``detect_impacts``), a 40-truck
+    train gives the same passages, field by field, at the same samples."""
+    import dataclasses
+    t, loads, acc, names, x = _synthetic_train(40)
+    for params in (DetectorParams(), DetectorParams(window="gauge"),
+                   DetectorParams(gain=1.07, inertia_correction=False)):
+        a = StreamingDetector(names, params)
+        by_sample = [(i, w) for i in range(t.size) for w in a.feed(t[i], loads[i], acc[i])]
+        by_sample += [(t.size, w) for w in a.flush()]
+        b = StreamingDetector(names, params)
+        at_once = b.feed_many(t[:5000], loads[:5000], acc[:5000])
+        at_once += b.feed_many(t[5000:], loads[5000:], acc[5000:]) + b.flush()
+        batch = detect_impacts(t, loads, names, a.chainage, params, acc, a.segment_mass,
+                               a.gauge_spans)
+        rows = (lambda ws: [dataclasses.asdict(w) for w in
+                            sorted(ws, key=lambda w: (int(w.wheel[5:]), w.side))])
+        assert len(batch) == 160 and sum(w.level != "OK" for w in batch) >= 10
+        assert rows([w for _, w in by_sample]) == rows(at_once) == rows(batch)
+        # reported as the zone goes quiet after each truck, not all at the end
+        assert len({i for i, _ in by_sample}) >= 39

@@ -95,6 +95,25 @@ class Checked:
                                         f"{t:.6f} s: {type(exc).__name__}: {exc}") from None
         return self._checked(out, "feed()")
 
+    def feed_many(self, t, loads, accels=None):
+        """``feed`` of each row in turn (a plugin's own ``feed`` checked at each sample); the
+        built-in detector's ``feed_many`` in one call, its passages checked as ``feed``'s."""
+        from ..wayside.impact_detector import StreamingDetector
+        many = getattr(self.inner, "feed_many", None)
+        if many is None or type(self.inner).feed is not StreamingDetector.feed:
+            out = []
+            for i in range(len(t)):
+                out += self.feed(float(t[i]), loads[i], None if accels is None else accels[i])
+            return out
+        try:
+            out = many(t, loads, accels)
+        except DetectorContractError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - a plugin's fault, said in one line
+            raise DetectorContractError(f"detector {self.name!r}: feed() raised: "
+                                        f"{type(exc).__name__}: {exc}") from None
+        return self._checked(out, "feed()")
+
     def flush(self):
         try:
             out = self.inner.flush()

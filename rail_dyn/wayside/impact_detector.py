@@ -106,6 +106,12 @@ def pulses(t: np.ndarray, f: np.ndarray, threshold: float, merge_gap: float = 0.
            min_duration: float = 0.0):
     """(t_peak, peak, median, t_centre) of each run of f > threshold; runs separated by less
     than ``merge_gap`` seconds are one; runs shorter than ``min_duration`` are dropped."""
+    return _pulse_values(t, f, _runs(t, f, threshold, merge_gap), min_duration)
+
+
+def _runs(t: np.ndarray, f: np.ndarray, threshold: float, merge_gap: float) -> list:
+    """[start, stop) index pairs of the runs of f > threshold, those closer than
+    ``merge_gap`` seconds merged."""
     above = np.nan_to_num(f, nan=0.0) > threshold
     if not above.any():
         return []
@@ -122,6 +128,11 @@ def pulses(t: np.ndarray, f: np.ndarray, threshold: float, merge_gap: float = 0.
             runs[-1][1] = b
         else:
             runs.append([a, b])
+    return runs
+
+
+def _pulse_values(t: np.ndarray, f: np.ndarray, runs: list, min_duration: float) -> list:
+    """(t_peak, peak, median, t_centre) of each run at least ``min_duration`` long."""
     out = []
     for a, b in runs:
         if t[b - 1] - t[a] < min_duration:
@@ -156,16 +167,32 @@ def detect_impacts(t: np.ndarray, crib_load: np.ndarray, names: Sequence[str],
             it is between them (default: the pulses, as with 'pulse').
     """
     p = params or DetectorParams()
-    load = np.asarray(crib_load, dtype=float)
+    load = _read_load(p, np.asarray(crib_load, dtype=float), crib_accel, segment_mass_kg)
+    per_crib = [pulses(t, load[:, c], p.presence_n, p.merge_gap_s, p.min_pulse_s)
+                for c in range(load.shape[1])]
+    return _passages(t, load, per_crib, names, chainage, p, gauge_spans)
+
+
+def _read_load(p: DetectorParams, load: np.ndarray, crib_accel, segment_mass_kg
+               ) -> np.ndarray:
+    """What the detector reads of each crib: gain x (load + segment mass x acceleration)
+    (the inertia correction where there are accelerations and it is on)."""
     if crib_accel is not None and p.inertia_correction:
         m = np.asarray(segment_mass_kg if segment_mass_kg is not None else
                        [DEFAULT_SITE.segment_mass_kg("crib_1_left")] * load.shape[1])
         load = load + m[None, :] * np.nan_to_num(np.asarray(crib_accel, dtype=float))
+    return p.gain * load
+
+
+def _passages(t: np.ndarray, load: np.ndarray, per_crib: list, names, chainage,
+              p: DetectorParams, gauge_spans, skip: frozenset = frozenset()
+              ) -> list[WheelPassage]:
+    """The wheel passages from each crib's pulses (``load``: as read, ``_read_load``);
+    wheels (name, side) in ``skip`` are left out (a streaming detector's reported ones)."""
     sides: dict[str, list] = {"left": [], "right": []}
     for c, name in enumerate(names):
         side = "left" if name.endswith("left") else "right"
-        sides[side].append((chainage[c], pulses(t, p.gain * load[:, c], p.presence_n,
-                                                p.merge_gap_s, p.min_pulse_s), c))
+        sides[side].append((chainage[c], per_crib[c], c))
     gauged = gauge_spans is not None and p.window == "gauge"  # else the pulses
     out = []
     for side, cribs in sides.items():
@@ -176,6 +203,8 @@ def detect_impacts(t: np.ndarray, crib_load: np.ndarray, names: Sequence[str],
         cols = [c[2] for c in cribs]
         wheels = _wheel_tracks([pl for _, pl, _ in cribs], x)
         for w, track in enumerate(wheels):
+            if (f"axle_{w + 1}", side) in skip:
+                continue
             have = [k for k, pu in enumerate(track) if pu is not None]
             # (time of peak, peak, plateau) a crib, NaN where the wheel left no pulse
             times, peaks, plateaus = np.array([pu[:3] if pu is not None else (np.nan,) * 3
@@ -183,7 +212,7 @@ def detect_impacts(t: np.ndarray, crib_load: np.ndarray, names: Sequence[str],
             centres = np.array([track[k][3] for k in have])
             speed = _speed_kmh(centres, x[have])
             if gauged and math.isfinite(speed) and speed > 0:
-                _in_gauge(t, p.gain * load, cols, gauge_spans, centres, x[have],
+                _in_gauge(t, load, cols, gauge_spans, centres, x[have],
                           x, speed / 3.6, peaks, plateaus, times)
             used = np.isfinite(peaks)
             i = int(np.nanargmax(peaks))
@@ -213,12 +242,14 @@ def _wheel_tracks(per_crib: list, x: np.ndarray) -> list[list]:
         return [[pu] for pu in per_crib[0]] if n else []
     v = []
     for k in range(n - 1):
+        # a crib's pulse centres rise with time: the first later one by bisection
         nxt = np.array([pu[3] for pu in per_crib[k + 1]])
-        for pu in per_crib[k]:
-            later = nxt[nxt > pu[3]]
-            if later.size:
-                v.append((x[k + 1] - x[k]) / (later.min() - pu[3]))
-    if not v:
+        here = np.array([pu[3] for pu in per_crib[k]])
+        j = np.searchsorted(nxt, here, "right")
+        ok = j < nxt.size
+        v.append((x[k + 1] - x[k]) / (nxt[j[ok]] - here[ok]))
+    v = np.concatenate(v)
+    if not v.size:
         return []
     speed = float(np.median(v))
     tol = 0.25 / speed
@@ -295,20 +326,18 @@ class StreamingDetector:
         self.chainage = [self.site.crib_chainage(n) for n in self.names]
         self.segment_mass = [self.site.segment_mass_kg(n) for n in self.names]
         self.gauge_spans = [self.site.gauge_span(n) for n in self.names]
-        self._t, self._load, self._acc = [], [], []
+        self._hist = _History(len(self.names))
+        self._crib = [_CribPulses() for _ in self.names]
         self._reported: set = set()
         self._active = False
         self._quiet_since = None
 
     def feed(self, t: float, load: Sequence[float], accel: Optional[Sequence[float]] = None
              ) -> list[WheelPassage]:
-        self._t.append(t)
-        self._load.append(np.asarray(load, dtype=float))
-        self._acc.append(np.full(len(self.names), np.nan) if accel is None
-                         else np.asarray(accel, dtype=float))
+        row = self._hist.append(t, load, accel)
         # a NaN channel compares False, as a missing load (presence_n > 0); one comparison
         # instead of nan_to_num + nanmax: a fifth of a day's CPU went to those two
-        loaded = bool((self._load[-1] > self.params.presence_n).any())
+        loaded = bool((row > self.params.presence_n).any())
         if loaded:
             self._active, self._quiet_since = True, None
             return []
@@ -319,23 +348,146 @@ class StreamingDetector:
                 return self._new_passages()
         return []
 
+    def feed_many(self, t: np.ndarray, loads: np.ndarray, accels: Optional[np.ndarray] = None
+                  ) -> list[WheelPassage]:
+        """:meth:`feed` of each row in turn, in one call (a bag or a run held as arrays):
+        the same reports at the same samples. A subclass whose ``feed`` is its own is fed
+        sample by sample."""
+        if type(self).feed is not StreamingDetector.feed:
+            out = []
+            for i in range(len(t)):
+                out += self.feed(float(t[i]), loads[i], None if accels is None else accels[i])
+            return out
+        h = self._hist
+        n0 = h.n
+        h.extend(t, loads, accels)
+        n1 = h.n
+        loaded = (np.asarray(loads) > self.params.presence_n).any(axis=1).tolist()
+        gap = self.params.merge_gap_s
+        out = []
+        for i, ti in enumerate(np.asarray(t, dtype=float).tolist()):
+            if loaded[i]:
+                self._active, self._quiet_since = True, None
+                continue
+            if self._active:
+                if self._quiet_since is None:
+                    self._quiet_since = ti
+                if ti - self._quiet_since >= gap:
+                    self._active = False
+                    h.n = n0 + i + 1          # the history as feed() had it at this sample
+                    out += self._new_passages()
+                    h.n = n1
+        return out
+
     def flush(self) -> list[WheelPassage]:
         return self._new_passages()
 
     def all_passages(self) -> list[WheelPassage]:
-        if not self._t:
+        return self._passages(frozenset())
+
+    def _passages(self, skip: frozenset) -> list[WheelPassage]:
+        """``detect_impacts`` on the history so far, each crib's pulses found only in what
+        came since its last final pulse (``_CribPulses``): linear in a train's samples, where
+        reading the whole history at each quiet gap was quadratic (measured: 113 s for a
+        104-car train's samples, 8x a 13-car train's 2.6 s)."""
+        h = self._hist
+        if not h.n:
             return []
-        acc = np.array(self._acc)
-        return detect_impacts(np.array(self._t), np.array(self._load), self.names,
-                              self.chainage, self.params,
-                              None if np.all(np.isnan(acc)) else acc, self.segment_mass,
-                              self.gauge_spans)
+        p = self.params
+        t, load = h.t, h.read(p, self.segment_mass)
+        per_crib = [cp.pulses(t, load[:, c], p) for c, cp in enumerate(self._crib)]
+        return _passages(t, load, per_crib, self.names, self.chainage, p, self.gauge_spans,
+                         skip)
 
     def _new_passages(self) -> list[WheelPassage]:
         out = []
-        for w in self.all_passages():
+        for w in self._passages(frozenset(self._reported)):
             key = (w.wheel, w.side)
             if key not in self._reported:
                 self._reported.add(key)
                 out.append(w)
         return out
+
+
+class _History:
+    """A streaming detector's samples: times, loads and accelerations in arrays that grow
+    by doubling, and what the detector reads of the loads (``_read_load``), made once a
+    sample."""
+
+    def __init__(self, cribs: int):
+        self.n, self._read_n = 0, 0
+        self._t = np.zeros(1024)
+        self._load = np.zeros((1024, cribs))
+        self._acc = np.full((1024, cribs), np.nan)
+        self._read = np.zeros((1024, cribs))
+
+    def _room(self, k: int) -> None:
+        need = self.n + k
+        if need <= self._t.size:
+            return
+        size = max(need, 2 * self._t.size)
+
+        def grow(a, fill):
+            b = np.full((size,) + a.shape[1:], fill)
+            b[:self.n] = a[:self.n]
+            return b
+        self._t, self._load = grow(self._t, 0.0), grow(self._load, 0.0)
+        self._acc, self._read = grow(self._acc, np.nan), grow(self._read, 0.0)
+
+    def extend(self, t: np.ndarray, loads: np.ndarray, accels) -> None:
+        k = len(t)
+        self._room(k)
+        a = self.n
+        self._t[a:a + k] = t
+        self._load[a:a + k] = loads
+        if accels is not None:
+            self._acc[a:a + k] = accels
+        self.n = a + k
+
+    def append(self, t: float, load, accel) -> np.ndarray:
+        self._room(1)
+        i = self.n
+        self._t[i] = t
+        self._load[i] = load
+        if accel is not None:
+            self._acc[i] = accel
+        self.n = i + 1
+        return self._load[i]
+
+    @property
+    def t(self) -> np.ndarray:
+        return self._t[:self.n]
+
+    def read(self, p: DetectorParams, segment_mass) -> np.ndarray:
+        """(n, cribs) loads as read; the samples since the last call are converted now
+        (elementwise: the same numbers as converting the whole history at once)."""
+        a, b = self._read_n, self.n
+        if b > a:
+            self._read[a:b] = _read_load(p, self._load[a:b], self._acc[a:b], segment_mass)
+            self._read_n = b
+        return self._read[:b]
+
+
+class _CribPulses:
+    """One crib's pulses, those that no later sample can change kept: all runs but the last
+    are final (the gap to the next is at least merge_gap), and the last one too once the
+    crib has been quiet for merge_gap after it. Each call finds pulses only from the end of
+    the last final run (a sample below the threshold, so no run there continues one before)."""
+
+    def __init__(self):
+        self.final: list = []
+        self.start = 0
+
+    def pulses(self, t: np.ndarray, f: np.ndarray, p: DetectorParams) -> list:
+        a = self.start
+        runs = _runs(t[a:], f[a:], p.presence_n, p.merge_gap_s)
+        n = t.size - a
+        keep = len(runs)
+        if runs and not (runs[-1][1] < n and t[-1] - t[a + runs[-1][1] - 1] >= p.merge_gap_s):
+            keep -= 1   # the last run may still grow, or merge with one to come
+        done = _pulse_values(t[a:], f[a:], runs[:keep], p.min_pulse_s)
+        tail = _pulse_values(t[a:], f[a:], runs[keep:], p.min_pulse_s)
+        self.final += done
+        if keep:
+            self.start = a + runs[keep - 1][1]
+        return self.final + tail
