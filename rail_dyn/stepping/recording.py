@@ -228,7 +228,9 @@ def _shared_window(sim, groups) -> Channels:
         return window_channels(sim, groups)
     if hit is None:
         hit = _SHARED[key] = window_channels(sim, groups)
-        while len(_SHARED) > 64:
+        # a train's windows over the site: ~15 positions each for its lone and paired
+        # trucks, ~45 for a flat's long window; 64 made a flat's group evict the rest
+        while len(_SHARED) > 128:
             _SHARED.popitem(last=False)
     _SHARED.move_to_end(key)
     return hit
