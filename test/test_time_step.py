@@ -13,9 +13,11 @@ from rail_dyn.stepping.kernels import have_numba
 needs_numba = pytest.mark.skipif(not have_numba(), reason="numba is not installed")
 
 
-def _run(dt_s=None, rule="paper"):
-    sc = load_scenario("wayside_wheel_flat", {"output.sleepers": False, "dt_s": dt_s,
-                                              "integrator.dt_rule": rule})
+def _run(dt_s=None, rule="paper", defects=None):
+    sets = {"output.sleepers": False, "dt_s": dt_s, "integrator.dt_rule": rule}
+    if defects is not None:
+        sets["defects"] = defects
+    sc = load_scenario("wayside_wheel_flat", sets)
     sim = Simulation(sc)
     blk = sim.record(int(round(sc.distance_m / sc.speed / sim.dt)), 1, ("sensors",))
     return sim, blk
@@ -35,17 +37,25 @@ def test_the_accuracy_rule_is_a_whole_multiple_of_the_papers_step():
     assert slow.dt <= slow._step_limit_s() + 1e-12   # never beyond the contact's limit
 
 
+SHELLING = [{"type": "wheel_shelling", "wheel": "w1_left", "length_m": 0.03,
+             "depth_m": 0.5e-3, "first_contact_m": 1.2}]
+JOINT = [{"type": "rail_joint", "rail": "left", "position_m": 2.1, "gap_m": 0.01,
+          "dip_depth_m": 1e-3, "dip_length_m": 0.5}]
+
+
 @needs_numba
 @pytest.mark.slow
-def test_the_accuracy_step_keeps_the_peaks_and_the_crib_band_of_a_converged_run():
-    """The paper's 50 mm flat at 100 km/h, every step recorded: against half the paper's
-    step, the accuracy rule's step keeps the four contact-force peaks and every crib force's
-    peak within 0.5 % and the crib forces below 2 kHz within 2 % RMS (the tolerances the
-    rule states); the crib accelerations' band is not claimed (measured 4.7 % at twice the
-    paper's step, 1.6 % at the paper's)."""
+@pytest.mark.parametrize("defects", [None, SHELLING, JOINT], ids=["flat", "shelling", "joint"])
+def test_the_accuracy_step_keeps_the_peaks_and_the_crib_band_of_a_converged_run(defects):
+    """The paper's 50 mm flat, a 30 mm shelling, a dipped rail joint in the zone, at
+    100 km/h, every step recorded: against half the paper's step, the accuracy rule's step
+    keeps the four contact-force peaks and every crib force's peak within 0.5 % and the crib
+    forces below 2 kHz within 2 % RMS (the tolerances the rule states; measured 0.03-0.32 %,
+    0.06-0.14 %, 0.17-0.29 %); the crib accelerations' band is not claimed (4.4-5.0 % at
+    twice the paper's step, 1.5-1.8 % at the paper's)."""
     p = round(default_dt(100.0) * 1e9) * 1e-9
-    ref_sim, ref = _run(dt_s=p / 2)
-    sim, got = _run(rule="accuracy")
+    ref_sim, ref = _run(dt_s=p / 2, defects=defects)
+    sim, got = _run(rule="accuracy", defects=defects)
     k = round(sim.dt / (p / 2))
     assert k == 2 * ACCURACY_STEP_FACTOR
     assert np.max(np.abs(sim.peak_force / ref_sim.peak_force - 1)) < 0.005
