@@ -15,7 +15,9 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("dds")]
+# its own group: its nodes talk on a domain range of their own (125-149), so it runs beside
+# the DDS group instead of lengthening it (most of its time is pip and colcon)
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("install")]
 
 
 def _have_rclpy() -> bool:
@@ -61,8 +63,8 @@ def _clean_env(bin_dir: Path, **extra) -> dict:
     """No PYTHONPATH and no source tree on the path: only what was installed."""
     env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "VIRTUAL_ENV"))}
     env["PATH"] = f"{bin_dir}{os.pathsep}{env.get('PATH', '')}"
-    env.update(ROS_DOMAIN_ID=str(10 + os.getpid() % 90), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               PYTHONUNBUFFERED="1", **extra)
+    env.update(ROS_DOMAIN_ID=str(125 + os.getpid() % 25),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1", **extra)
     return env
 
 

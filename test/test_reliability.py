@@ -610,7 +610,7 @@ def test_detect_live_with_no_simulator_stops_after_the_idle_timeout():
     import os
     if importlib_missing("cyclonedds"):
         pytest.skip("detect --live needs cyclonedds: pip install -e '.[dds]'")
-    env = dict(os.environ, ROS_DOMAIN_ID=str(200 + os.getpid() % 30),
+    env = dict(os.environ, ROS_DOMAIN_ID=str(100 + os.getpid() % 25),
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     p = subprocess.run([sys.executable, "-m", "rail_dyn", "detect", "--live",
                         "--idle-timeout", "3", "--wait-for-publisher", "4"],
