@@ -15,9 +15,9 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-# its own group: its nodes talk on a domain range of their own (125-149), so it runs beside
-# the DDS group instead of lengthening it (most of its time is pip and colcon)
-pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("install")]
+# in the DDS group: its nodes talk on DDS, and its pip and colcon load the machine (beside
+# the DDS tests a reliable /diagnostics sample was lost once); a domain range of its own
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("dds")]
 
 
 def _have_rclpy() -> bool:
