@@ -98,15 +98,11 @@ class Checked:
     def feed_many(self, t, loads, accels=None):
         """``feed`` of each row in turn (a plugin's own ``feed`` checked at each sample); the
         built-in detector's ``feed_many`` in one call, its passages checked as ``feed``'s."""
-        from ..wayside.impact_detector import StreamingDetector
-        many = getattr(self.inner, "feed_many", None)
-        if many is None or type(self.inner).feed is not StreamingDetector.feed:
-            out = []
-            for i in range(len(t)):
-                out += self.feed(float(t[i]), loads[i], None if accels is None else accels[i])
-            return out
+        from ..wayside.impact_detector import feed_rows, has_builtin_feed
+        if not has_builtin_feed(self.inner):
+            return feed_rows(self.feed, t, loads, accels)
         try:
-            out = many(t, loads, accels)
+            out = self.inner.feed_many(t, loads, accels)
         except DetectorContractError:
             raise
         except Exception as exc:  # noqa: BLE001 - a plugin's fault, said in one line

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .impact_detector import DetectorParams, StreamingDetector, WheelPassage
+from .impact_detector import DetectorParams, StreamingDetector, WheelPassage, feed_rows
 
 __all__ = ["Replayed", "detect_arrays"]
 
@@ -32,13 +32,8 @@ def detect_arrays(t: np.ndarray, loads: np.ndarray, accel: np.ndarray, names, pa
     params = params or DetectorParams()
     det = (detector.make(names, site) if detector is not None
            else StreamingDetector(names, params, site))
-    many = getattr(det, "feed_many", None)
-    if many is not None:  # the built-in detector: one call, the same reports
-        out = many(t, loads, accel)
-    else:
-        out = []
-        for i in range(t.size):
-            out += det.feed(float(t[i]), loads[i], accel[i])
+    many = getattr(det, "feed_many", None)   # the same reports as feeding row by row
+    out = many(t, loads, accel) if many is not None else feed_rows(det.feed, t, loads, accel)
     out += det.flush()
     presence = getattr(getattr(det, "params", None), "presence_n", params.presence_n)
     return (sorted(out, key=lambda w: (w.wheel, w.side)),

@@ -20,7 +20,8 @@ import numpy as np
 from ..model.schema import param
 from ..model.site import DEFAULT_SITE, SiteLayout
 
-__all__ = ["DetectorParams", "WheelPassage", "detect_impacts", "StreamingDetector", "KIPS"]
+__all__ = ["DetectorParams", "WheelPassage", "detect_impacts", "StreamingDetector", "KIPS",
+           "feed_rows", "has_builtin_feed"]
 
 KIPS = 4448.2216  # N
 
@@ -353,11 +354,8 @@ class StreamingDetector:
         """:meth:`feed` of each row in turn, in one call (a bag or a run held as arrays):
         the same reports at the same samples. A subclass whose ``feed`` is its own is fed
         sample by sample."""
-        if type(self).feed is not StreamingDetector.feed:
-            out = []
-            for i in range(len(t)):
-                out += self.feed(float(t[i]), loads[i], None if accels is None else accels[i])
-            return out
+        if not has_builtin_feed(self):
+            return feed_rows(self.feed, t, loads, accels)
         h = self._hist
         n0 = h.n
         h.extend(t, loads, accels)
@@ -407,6 +405,21 @@ class StreamingDetector:
                 self._reported.add(key)
                 out.append(w)
         return out
+
+
+def has_builtin_feed(detector) -> bool:
+    """Whether ``detector`` is fed by :meth:`StreamingDetector.feed` itself (not a plugin's
+    own ``feed``): then ``feed_many`` gives the same reports in one call."""
+    return isinstance(detector, StreamingDetector) and \
+        type(detector).feed is StreamingDetector.feed
+
+
+def feed_rows(feed, t, loads, accels=None) -> list[WheelPassage]:
+    """``feed(t_i, loads_i, accels_i)`` for each row in turn; the reports in order."""
+    out = []
+    for i in range(len(t)):
+        out += feed(float(t[i]), loads[i], None if accels is None else accels[i])
+    return out
 
 
 class _History:
