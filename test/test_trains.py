@@ -350,3 +350,49 @@ def test_a_rolling_start_has_no_start_up_jolt():
     assert peaks["rolling"][1] == pytest.approx(peaks["static"][1], rel=0.05)
     # 'auto' (the default): one truck starts at rest, as in the paper
     assert not Simulation(load_scenario("wayside_wheel_flat")).v.any()
+
+
+@needs_numba
+@pytest.mark.slow
+def test_groups_of_the_same_round_trucks_are_stepped_once_to_the_same_bits():
+    """A 3-car loaded train with one out-of-round wheel: its groups are the lone leading and
+    trailing trucks (one simulation's inputs), the coupled pairs (another, where round) and
+    the pair with the out-of-round wheel (its own). Each group's leading axle is on the output
+    grid, within half a sample of the train's geometry. The stream that replays the
+    repeated groups' samples equals the one that steps every group, to the bit, in one
+    process and in two workers."""
+    oor = {"car": 2, "axle": 4, "side": "left", "type": "out_of_round", "orders": [3],
+           "amplitudes_m": [2e-4]}
+    train = train_from_mapping({"cars": [{"type": "coal_286k", "load": "loaded",
+                                          "repeat": 3}], "defects": [oor]})
+    sc = load_scenario("wayside_wheel_flat", {"defects": [], "vehicle_start_m": -3.0,
+                                              "distance_m": 70.0,
+                                              "integrator.dt_rule": "accuracy"})
+    p = plan_passage(sc, train, 10)
+    grid = sc.speed * sc.dt * 10
+    keys = [p.reuse_key(g) for g in p.groups]
+    assert [len(g.trucks) for g in p.groups] == [1, 2, 2, 1]
+    assert keys[0] == keys[3] and keys[1] is not None and keys[2] is None
+    assert len(set(keys) - {None}) == 2
+    assert p.start_m[0] == p.start_m[1] == p.start_m[3]
+    for g, exact in zip(p.groups, truck_groups(train)):
+        assert g.lead_m / grid == pytest.approx(round(g.lead_m / grid), abs=1e-9)
+        assert abs(g.lead_m - exact.lead_m) <= grid / 2 + 1e-12
+    sensors = {"sensor.crib_3_left.force", "sensor.crib_3_right.acceleration"}
+
+    def stream(**kw):
+        return list(plan_passage(sc, train, 10).stream(keys=sensors, **kw))
+
+    want = stream(reuse=False)
+    for got in (stream(), stream(workers=2)):
+        assert [k for k, _ in got] == [k for k, _ in want]
+        for (kind, a), (_, b) in zip(want, got):
+            if kind == "group":
+                assert a[0] == b[0] and a[1] == b[1]
+                continue
+            assert a.keys() == b.keys()
+            for k in sensors | {"step", "t"}:
+                assert np.array_equal(a[k], b[k]), k
+            assert len(a["truth"]) == len(b["truth"])
+            for (g1, s1, f1), (g2, s2, f2) in zip(a["truth"], b["truth"]):
+                assert g1 == g2 and np.array_equal(s1, s2) and np.array_equal(f1, f2)

@@ -15,7 +15,7 @@ closer than ``group_gap_m``; each group is simulated from ``lead_m`` before the 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from .consist import Train, TruckSpec
 from .defects import WHEEL_DEFECTS
@@ -92,7 +92,11 @@ def truck_groups(train: Train, gap_m: float = GROUP_GAP_M) -> list[Group]:
         lead = _lead_axle(run[0])
         placements, wheels = [], []
         for t in run:
-            placements.append(TruckPlacement(t.vehicle, _lead_axle(t) - lead, t.defects))
+            # to the nanometre: the same coupling gives the same offsets to the bit wherever
+            # it is in the train (not differences of chainages a kilometre long), so the
+            # groups' simulations are equal where their trucks are (``Passage.reuse_key``)
+            off = round(_lead_axle(t) - lead, 9)
+            placements.append(TruckPlacement(t.vehicle, off, t.defects))
             for w in WHEEL_NAMES:
                 ws, side = int(w[1]), w.split("_")[1]
                 wheels.append((t.car, t.axle(ws), side))
@@ -131,13 +135,15 @@ def measuring_zone(scenario) -> tuple[float, float]:
 class PassagePlan:
     """A planned passage (``stepping.passage.Passage`` steps it): the groups, each with its
     first global step and its step count (both multiples of the output interval ``every``);
-    ``steps``: the whole run's."""
+    ``steps``: the whole run's; ``start_m``: each group's leading axle's chainage at its
+    first step (the groups' ``lead_m`` are on the output grid: :func:`plan_train`)."""
     scenario: "Scenario"  # noqa: F821 (model.scenario imports this module)
     train: Train
     groups: list
     every: int
     starts: list
     counts: list
+    start_m: list
     steps: int
     zone: tuple
     site: tuple
@@ -222,19 +228,30 @@ def plan_train(scenario, train: Train, every: int, *, gap_m: float = GROUP_GAP_M
                             f"train's wheels have {sorted(R)}")
     site = site_extent(sc)
     zone = measuring_zone(sc)
-    groups = truck_groups(train, gap_m)
     V, dt = sc.speed, sc.dt
-    step_m = V * dt
-    starts, counts = [], []
+    grid = V * dt * every  # the travel between output samples
+    # Each group's leading axle on the output grid (within half of it: 1.4 mm at 100 km/h
+    # and 10 kHz, a group arriving up to half a sample early or late), so that every group
+    # is simulated from a grid point: groups of the same trucks with round wheels start
+    # from the same chainage and their simulations are the same (``Passage.reuse_key``)
+    groups = [replace(g, lead_m=round(g.lead_m / grid) * grid)
+              for g in truck_groups(train, gap_m)]
+    starts, counts, start_m = [], [], []
     for g in groups:
-        x_lead = sc.vehicle_start_m + g.lead_m       # at travel 0
+        q = round(g.lead_m / grid)
         lead, tail = group_reach(sc, g, lead_m, tail_m)
-        t0 = _clear_start(g, max(0.0, site[0] - lead - x_lead), sc.vehicle.wheel_radius_m)
-        k0 = int(math.floor(t0 / step_m / every)) * every
-        t1 = site[1] + tail - (x_lead - g.span_m)
-        k1 = int(math.ceil(t1 / step_m / every)) * every
-        starts.append(k0)
-        counts.append(max(every, k1 - k0))
+        # the grid point at or before ``lead`` ahead of the site, in grid points from the
+        # train's start: the same number (so the same chainage) for every round group
+        k = math.floor((site[0] - lead - sc.vehicle_start_m) / grid)
+        if has_local_defects(g):
+            t0 = _clear_start(g, max(0.0, (k - q) * grid), sc.vehicle.wheel_radius_m)
+            k = q + math.floor(t0 / grid + 1e-9)
+        k = max(k, q)
+        x0 = sc.vehicle_start_m + k * grid
+        n = math.ceil((site[1] + tail + g.span_m - x0) / grid)
+        starts.append((k - q) * every)
+        counts.append(max(1, n) * every)
+        start_m.append(x0)
     steps = max(k + n for k, n in zip(starts, counts))
     need = train_distance_m(sc, train, gap_m=gap_m, lead_m=lead_m, tail_m=tail_m)
     if sc.distance_m + 1e-9 < need:
@@ -253,5 +270,5 @@ def plan_train(scenario, train: Train, every: int, *, gap_m: float = GROUP_GAP_M
         raise ScenarioError(f"defects: the train's longest wheel defect needs a contact "
                             f"half window of {half:g} m; allowed: < the sleeper spacing "
                             f"({sc.track.sleeper.spacing_m:g} m)")
-    return PassagePlan(sc, train, groups, every, starts, counts, steps, zone, site, lead_m,
-                       tail_m, half)
+    return PassagePlan(sc, train, groups, every, starts, counts, start_m, steps, zone, site,
+                       lead_m, tail_m, half)

@@ -30,16 +30,18 @@ def _init(plan) -> None:
 
 def _run(index: int, keys: Optional[set]) -> list:
     g = _PLAN.groups[index]
-    return list(_PLAN.run_group(g, keys=keys))
+    return list(_PLAN.local_run(g, keys=keys))
 
 
-def group_results(passage, keys: Optional[set], workers: int) -> Iterator[list]:
-    """Each group's ``run_group`` items (blocks, then its truths), in group order, computed
-    in ``workers`` processes."""
+def group_results(passage, todo: list, keys: Optional[set], workers: int) -> Iterator[list]:
+    """The ``local_run`` items (blocks, then its end) of each group in ``todo`` (indices, in
+    group order), computed in ``workers`` processes."""
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
     ctx = mp.get_context("spawn")
-    n = len(passage.groups)
+    n = len(todo)
+    if n == 0:
+        return
     pool = ProcessPoolExecutor(max_workers=min(workers, n), mp_context=ctx, initializer=_init,
                                initargs=(passage.plan(),))
     pending: deque = deque()
@@ -47,7 +49,7 @@ def group_results(passage, keys: Optional[set], workers: int) -> Iterator[list]:
     try:
         for _ in range(n):
             while nxt < n and len(pending) < workers + 1:
-                pending.append(pool.submit(_run, nxt, keys))
+                pending.append(pool.submit(_run, todo[nxt], keys))
                 nxt += 1
             yield pending.popleft().result()
     finally:  # done, or the consumer stopped (Ctrl-C): do not wait for groups in flight

@@ -27,9 +27,10 @@ order (:meth:`Passage.stream`).
 from __future__ import annotations
 
 import math
+import pickle
 from dataclasses import dataclass, fields, replace
 from functools import cached_property
-from typing import Callable, Iterator, Optional
+from typing import Callable, Iterable, Iterator, Optional
 
 import numpy as np
 
@@ -119,13 +120,14 @@ class Passage(PassagePlan):
 
     def group_start_m(self, g: Group) -> float:
         """Chainage of the group's leading axle at its start."""
-        return self.scenario.vehicle_start_m + g.lead_m + self.travel(self.starts[g.index])
+        return self.start_m[g.index]
 
-    def simulation(self, g: Group) -> Simulation:
-        """The group's simulation, set up at its start (static equilibrium, rolling:
-        ``integrator.start_state`` 'auto')."""
+    def simulation_inputs(self, g: Group) -> tuple:
+        """What the group's :class:`~rail_dyn.Simulation` is made of: (scenario, trucks,
+        roll offset). The roll offset (the wheels' angle at the start) matters only to a
+        wheel's defect; without one it is 0, so that round groups of the same trucks have the
+        same inputs."""
         sc = self.scenario
-        k0 = self.starts[g.index]
         if sc.contact.half_window_m is None:
             sc = replace(sc, contact=replace(sc.contact,
                                              half_window_m=self.group_half_window_m(g)))
@@ -133,7 +135,24 @@ class Passage(PassagePlan):
                       distance_m=self.travel(self.counts[g.index]),
                       defects=tuple(d for d in sc.defects if not isinstance(d, WHEEL_DEFECTS)),
                       track=replace(sc.track, window_sleepers=self.group_window_sleepers(g)))
-        return Simulation(gsc, g.placements, roll_offset_m=self.travel(k0))
+        roll = self.travel(self.starts[g.index]) if _wheel_defects(g) else 0.0
+        return gsc, g.placements, roll
+
+    def simulation(self, g: Group) -> Simulation:
+        """The group's simulation, set up at its start (static equilibrium, rolling:
+        ``integrator.start_state`` 'auto')."""
+        sc, trucks, roll = self.simulation_inputs(g)
+        return Simulation(sc, trucks, roll_offset_m=roll)
+
+    def reuse_key(self, g: Group, keys: Optional[set] = None) -> Optional[bytes]:
+        """The group's run in bytes (its simulation's inputs, the recorded sensors), or None
+        for a group whose wheels carry a defect (its own phase and place). The run is a
+        deterministic function of them: groups with the same key record the same samples to
+        the bit, so a train steps each coupling of round wheels once (a unit train's 100
+        groups are a few)."""
+        if _wheel_defects(g):
+            return None
+        return pickle.dumps((self.simulation_inputs(g), None if keys is None else sorted(keys)))
 
     def group_window_sleepers(self, g: Group) -> int:
         """The scenario's window, or for a group simulated beyond the default stretch (a
@@ -172,15 +191,29 @@ class Passage(PassagePlan):
         n = self.counts[g.index]
         return np.clip(np.stack([enter, leave], 1), 0, n)
 
-    def run_group(self, g: Group, piece_samples: int = 256,
-                  keys: Optional[set] = None) -> Iterator[tuple]:
+    def run_group(self, g: Group, piece_samples: int = 256, keys: Optional[set] = None,
+                  local: Optional[Iterable] = None) -> Iterator[tuple]:
         """Run group g: yields (block, None) per block of recorded samples (global steps),
-        then (None, [WheelTruth]) at its end. The truth peaks are per step: the kernel's
-        running peak is reset at each wheel's entry into the zone and read at its exit (both
-        on output steps); their time is the output sample's with the largest force."""
+        then (None, [WheelTruth]) at its end. ``local``: the group's :meth:`local_run`, or
+        another group's with the same :meth:`reuse_key`, instead of stepping it."""
+        k0 = self.starts[g.index]
+        for blk, end in (self.local_run(g, piece_samples, keys) if local is None else local):
+            if blk is not None:
+                yield {**blk, "step": blk["step"] + k0}, None
+            else:
+                yield None, self._truths(g, k0, *end)
+
+    def local_run(self, g: Group, piece_samples: int = 256,
+                  keys: Optional[set] = None) -> Iterator[tuple]:
+        """Step group g: yields (block, None) per block of recorded samples (the group's
+        own steps from 0; the sensors ``keys``, or all), then (None, (zone steps, peaks,
+        their steps, circuit peaks, static loads)) at its end. The truth peaks are per step:
+        the kernel's running peak is reset at each wheel's entry into the zone and read at
+        its exit (both on output steps); their time is the output sample's with the largest
+        force."""
         sim = self.simulation(g)
         zs = self._zone_steps(g, sim)
-        n, k0, e = self.counts[g.index], self.starts[g.index], self.every
+        n, e = self.counts[g.index], self.every
         cuts = sorted({int(c) for c in zs.ravel()} | {0, n})
         nw = len(g.wheels)
         peak = np.full(nw, -np.inf)
@@ -201,15 +234,15 @@ class Passage(PassagePlan):
                 fmax = f[j, np.arange(nw)]
                 later = inside & (fmax > sampled)
                 sampled[later] = fmax[later]
-                at[later] = blk["step"][j[later]] + k0
+                at[later] = blk["step"][j[later]]
                 for i, sp in enumerate(spans):
                     w = circuit_weight(sp, blk["step"])
                     if (w > 0).any():
                         circuit[i] = max(circuit[i], float((f[:, i] * w).max()))
-                yield self._globalise(blk, k0, keys), None
+                yield _sensors(blk, keys), None
             better = inside & (sim.peak_force > peak)
             peak[better] = sim.peak_force[better]
-        yield None, self._truths(g, sim, zs, peak, at, circuit)
+        yield None, (zs, peak, at, circuit, sim.system.static_loads.copy())
 
     def _circuit_steps(self, g: Group, sim: Simulation) -> list:
         """Per wheel of the group, its rail's crib circuits (``SiteLayout.circuit_spans``) in
@@ -225,29 +258,21 @@ class Passage(PassagePlan):
         from ..model.site import site_layout
         return site_layout(self.scenario)
 
-    def _globalise(self, blk: dict, k0: int, keys) -> dict:
-        out = {"step": blk["step"] + k0, "contact_force": blk["contact_force"]}
-        for k, v in blk.items():
-            if k.startswith("sensor.") and (keys is None or k in keys):
-                out[k] = np.nan_to_num(v)  # outside the group's window: nothing of it
-        return out
-
-    def _truths(self, g, sim, zs, peak, at, circuit) -> list:
+    def _truths(self, g, k0, zs, peak, at, circuit, loads) -> list:
         dt = self.dt
-        k0 = self.starts[g.index]
-        loads = sim.system.static_loads
         out = []
         for i, (car, axle, side) in enumerate(g.wheels):
             c = self.train.cars[car - 1]
             out.append(WheelTruth(
                 car, axle, side, c.type, c.load if c.mass_kg is None else "mass",
-                float(loads[i]), float(peak[i]), float(at[i] * dt),
+                float(loads[i]), float(peak[i]), float((k0 + at[i]) * dt),
                 float((k0 + zs[i, 0]) * dt), float((k0 + zs[i, 1]) * dt),
                 float(circuit[i]) if np.isfinite(circuit[i]) else math.nan))
         return out
 
     def stream(self, progress: Optional[Callable[[float], None]] = None,
-               keys: Optional[set] = None, workers: int = 1) -> Iterator[tuple]:
+               keys: Optional[set] = None, workers: int = 1,
+               reuse: bool = True) -> Iterator[tuple]:
         """The site's samples in time order. Yields ("samples", block): every output step
         from the run's start to its end, ``step``, ``t``, the sensors' readings summed over
         the groups (``sensor.*``; a group not simulated at a step adds its quasi-static
@@ -257,17 +282,15 @@ class Passage(PassagePlan):
 
         ``workers`` > 1: the groups run in that many worker processes
         (``parallel_groups.py``), their samples summed here in the same order as one
-        process sums them, so the stream is the same to the last bit."""
+        process sums them, so the stream is the same to the last bit. ``reuse``: a group
+        with the :meth:`reuse_key` of an earlier one replays its samples instead of stepping
+        again (the same bits: ``reuse=False`` steps every group, to check it)."""
         buf = _SiteBuffer(self.first_step, self.every)
         total = sum(self.counts)
         done = 0
-        if workers > 1:
-            from .parallel_groups import group_results
-            results = group_results(self, keys, workers)
-        else:
-            results = (self.run_group(g, keys=keys) for g in self.groups)
-        for gi, (g, items) in enumerate(zip(self.groups, results)):
-            for blk, truths in items:
+        runs = self._local_runs(keys, workers, reuse)
+        for gi, (g, local) in enumerate(zip(self.groups, runs)):
+            for blk, truths in self.run_group(g, keys=keys, local=local):
                 if blk is not None:
                     buf.add(g.index, blk)
                     continue
@@ -285,10 +308,61 @@ class Passage(PassagePlan):
                     yield "samples", out
                 yield "group", (g, truths)
 
+    def _local_runs(self, keys, workers: int, reuse: bool) -> Iterator[Iterable]:
+        """Each group's :meth:`local_run`, in group order: stepped here or in workers, or
+        (``reuse``) an earlier group's with the same key, kept until its key's last group."""
+        rk = [self.reuse_key(g, keys) if reuse else None for g in self.groups]
+        first, last = {}, {}
+        for i, k in enumerate(rk):
+            if k is not None:
+                first.setdefault(k, i)
+                last[k] = i
+        todo = [i for i, k in enumerate(rk) if k is None or first[k] == i]
+        if workers > 1:
+            from .parallel_groups import group_results
+            stepped = group_results(self, todo, keys, workers)
+        else:
+            stepped = (self.local_run(self.groups[i], keys=keys) for i in todo)
+        kept: dict = {}
+        for i, k in enumerate(rk):
+            if k is not None and first[k] != i:
+                run = kept[k]
+            else:
+                run = next(stepped)
+                if k is not None and last[k] != i:
+                    run = kept[k] = _frozen(run)
+            if k is not None and last[k] == i:
+                kept.pop(k, None)
+            yield run
+
     def plan(self) -> "Passage":
         """This passage's plan alone, without what it has computed and cached (to send to a
         worker process)."""
         return Passage(**{f.name: getattr(self, f.name) for f in fields(PassagePlan)})
+
+
+def _wheel_defects(g: Group) -> bool:
+    return any(t.defects for t in g.trucks)
+
+
+def _sensors(blk: dict, keys: Optional[set]) -> dict:
+    """A recorded block's steps, contact forces and sensors (``keys``, or all)."""
+    out = {"step": blk["step"], "contact_force": blk["contact_force"]}
+    for k, v in blk.items():
+        if k.startswith("sensor.") and (keys is None or k in keys):
+            out[k] = np.nan_to_num(v)  # outside the group's window: nothing of it
+    return out
+
+
+def _frozen(run: Iterable) -> list:
+    """A group's local run kept for the groups that replay it, read-only (a reader that
+    changed it in place would change theirs)."""
+    out = list(run)
+    for blk, end in out:
+        for v in (blk.values() if blk is not None else end):
+            if isinstance(v, np.ndarray):
+                v.flags.writeable = False
+    return out
 
 
 class _SiteBuffer:
