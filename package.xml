@@ -2,7 +2,7 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>rail_dyn</name>
-  <version>0.3.1</version>
+  <version>0.3.2</version>
   <description>Railway vehicle/track dynamics simulation (Hou, Kalousek and Dong 2003 asymmetric
     model) as a ROS 2 node service: contact forces, rail accelerations and sleeper displacements
     on topics and in MCAP bags, for wayside wheel-impact detector prototyping.</description>

@@ -8,7 +8,7 @@ package_name = "rail_dyn"
 
 setup(
     name=package_name,
-    version="0.3.1",
+    version="0.3.2",
     packages=find_packages(exclude=["test", "test.*"]),
     package_data={"rail_dyn": ["scenarios/*.yaml", "trains/*.yaml", "campaigns/*.yaml",
                                "validation/track_v3/*"]},

@@ -23,7 +23,7 @@ from .model.system import CoupledSystem
 __all__ = ["load_scenario", "Simulation", "static_equilibrium", "receptance", "Scenario",
            "Result", "StaticState", "RailDynError", "ScenarioError", "WHEEL_NAMES",
            "RAIL_NAMES", "builtin_scenarios", "default_dt"]
-__version__ = "0.3.1"
+__version__ = "0.3.2"
 
 
 def static_equilibrium(scenario: Scenario) -> StaticState:

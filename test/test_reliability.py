@@ -538,8 +538,9 @@ def test_bad_scenario_files_are_one_line_before_any_work(tmp_path):
 
 
 def test_a_train_beyond_half_an_hour_is_refused_with_its_estimate(tmp_path):
-    """Two `repeat: 1000` entries get round the 1-1000 limit: 2,000 cars, hours of CPU. The
-    run says its estimate and refuses without --allow-long; nothing is written."""
+    """Two `repeat: 1000` entries get round the 1-1000 limit: 2,000 cars, beyond half an
+    hour of CPU (its round groups are stepped once, but each sample of its passage is encoded).
+    The run says its estimate and refuses without --allow-long; nothing is written."""
     (tmp_path / "big.yaml").write_text("cars:\n  - {type: coal_286k, load: loaded, repeat: "
                                        "1000}\n  - {type: coal_286k, load: empty, repeat: "
                                        "1000}\n")
@@ -550,7 +551,7 @@ def test_a_train_beyond_half_an_hour_is_refused_with_its_estimate(tmp_path):
                      "estimated", "of CPU", "--allow-long")
     import re
     value, unit = re.search(r"estimated ([\d.]+) (min|h) of CPU", err).groups()
-    assert float(value) / (60 if unit == "min" else 1) > 1.0, err  # 2,000 cars: hours
+    assert float(value) * (1 if unit == "min" else 60) > 30, err
     assert not (tmp_path / "bag").exists()
 
 

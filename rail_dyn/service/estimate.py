@@ -4,8 +4,8 @@ of a step (no simulation here: the train's plan and the step count are cheap).
 Costs measured on the development machine (Debian 12, Python 3.11, one core of two, numba
 kernels, 2026-12-20): ``rail-dyn run wayside_wheel_flat`` (one truck, 44,000 steps, 2,446
 samples of 24 topics) 12.6 s CPU; ``short_mixed_5`` (5 cars, 399,132 simulated steps) 24.4 s;
-``unit_train_100`` (7.53 M simulated steps) 278-309 s; start-up (imports, cached kernels) about
-5 s; bags 41 bytes a message (zstd chunks). Another machine is faster or slower by a factor:
+``unit_train_100`` 326 s (2026-12-21, below); start-up (imports, cached kernels) about 5 s;
+bags 41 bytes a message (zstd chunks). Another machine is faster or slower by a factor:
 the estimate says the order of magnitude, which is what a limit needs.
 """
 
@@ -20,10 +20,18 @@ __all__ = ["Estimate", "run_estimate", "LONG_RUN_CPU_S", "MAX_CAMPAIGN_CASES", "
 
 START_S = 5.0
 TRUCK_STEP_S = 1.7e-4     # one truck: the full vehicle/track model a step, with its outputs
-#: a train: a group's simulated step (the modal site model), its messages and bag included:
-#: unit_train_100 took 552 s of CPU for 9.74 M group steps on 2026-12-20, 41 % of them in
-#: the longer windows of the groups with a flat or shelling
-TRAIN_STEP_S = 5.6e-5
+#: a train to a bag: a truck's step in a group that is stepped (a group of the same round
+#: trucks as an earlier one replays its samples, ``Passage.reuse_key``) and a message
+#: encoded and written. Fitted to ``rail-dyn run unit_train_100`` on one core, 2026-12-21:
+#: 326 s of CPU at the paper's step (8.97 M stepped truck steps), 226 s at the accuracy
+#: step (4.48 M), 10.8 M messages each
+TRAIN_STEP_S = 2.2e-5
+TRAIN_MESSAGE_S = 1.1e-5
+#: a train in memory (a campaign case: the site's sums and the detector, no messages), a
+#: stepped truck step: site_day's 300-car day, 4 trains, 464 s of CPU for 8.91 M (2026-12-21,
+#: 2 workers; each train within 20 % of it). Dearer a step than the bag's: 61-72 % of a day's
+#: stepped steps are in the long windows of the groups with a flat or shelling
+CASE_TRAIN_STEP_S = 5.1e-5
 #: a campaign case of one truck, in memory (no message encoding, no bag): site_layout_study,
 #: 120 cases of 70,667 steps in 302 s on 2 workers beside other load: 7e-5 s a step at most
 CASE_STEP_S = 7e-5
@@ -57,10 +65,14 @@ def run_estimate(scenario, output_rate_hz: float = 10_000.0, in_memory: bool = F
     dt = scenario.dt
     every = max(1, math.floor(1.0 / (output_rate_hz * dt)))
     if scenario.train is not None:
-        from ..model.passage_plan import plan_train
-        plan = plan_train(scenario, scenario.load_train(), every)
-        steps, samples = sum(plan.counts), plan.steps // every + 1
-        cpu = START_S + TRAIN_STEP_S * steps
+        from ..stepping.passage import plan_passage
+        plan = plan_passage(scenario, scenario.load_train(), every)
+        steps, samples = plan.stepped_truck_steps(), plan.steps // every + 1
+        if in_memory:
+            cpu = START_S + CASE_TRAIN_STEP_S * steps
+        else:
+            messages = samples * (len(service_topics(scenario)) - 1)
+            cpu = START_S + TRAIN_STEP_S * steps + TRAIN_MESSAGE_S * messages
     else:
         steps = int(round(scenario.distance_m / scenario.speed / dt))
         samples = steps // every + 1

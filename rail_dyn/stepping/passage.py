@@ -10,8 +10,10 @@ its static equilibrium rolling at the train's speed ``lead_m`` before the site a
 ``tail_m`` after its last axle has left it. The track is linear, so what the wayside sensors
 read is the sum of the groups' readings; outside its simulated stretch a group adds its
 quasi-static reading (``site_statics.py``: its static loads through the sensors' influence
-lines). Cost grows with the number of groups, i.e. linearly with the cars; memory holds
-about two groups' samples at a time.
+lines). Each group's leading axle is on the output grid, so groups of the same round trucks
+have the same simulation, stepped once and replayed (:meth:`Passage.reuse_key`): cost grows
+with the defective groups and the samples; memory holds about two groups' samples at a time
+and a replay until its last group.
 
 What a group leaves out: waves from the other groups (apart by at least ``group_gap_m``),
 the track's dynamic state before its start and its own dynamics outside its stretch.
@@ -307,6 +309,18 @@ class Passage(PassagePlan):
                         out[k] = out[k] + v if k in out else v
                     yield "samples", out
                 yield "group", (g, truths)
+
+    def stepped_truck_steps(self, keys: Optional[set] = None) -> int:
+        """The steps a run steps, a truck's step each (what it costs: replayed groups
+        cost next to nothing)."""
+        seen: set = set()
+        n = 0
+        for g, k, c in zip(self.groups, (self.reuse_key(g, keys) for g in self.groups),
+                           self.counts):
+            if k is None or k not in seen:
+                n += c * len(g.trucks)
+            seen.add(k)
+        return n
 
     def _local_runs(self, keys, workers: int, reuse: bool) -> Iterator[Iterable]:
         """Each group's :meth:`local_run`, in group order: stepped here or in workers, or
