@@ -82,12 +82,14 @@ def run_train_bench(cars_list=(10, 30, 100), say=print, workers: int = 2) -> lis
             base, before = (before + after) / 2, after
             size = sum(p.stat().st_size for p in (tmp / f"bag_{cars}").iterdir())
             row = {"cars": cars, "wheels": 8 * cars, "groups": len(svc.passage.groups),
-                   "steps": sum(svc.passage.counts), "messages": summ.messages,
+                   "steps": sum(svc.passage.counts),
+                   "stepped": svc.passage.stepped_truck_steps(), "messages": summ.messages,
                    "cpu_s": cpu, "wall_s": wall, "cpu_per_car_s": cpu / cars,
                    "bag_mb": size / 2**20, "baseline_cpu_s": base,
                    "car_in_baselines": cpu / cars / base}
             rows.append(row)
             say(f"  {cars:4d} cars {row['groups']:4d} groups {row['steps']:>11,} steps "
+                f"({row['stepped']:,} truck steps stepped, the rest replayed) "
                 f"{summ.messages:>11,} messages  CPU {cpu:7.1f} s  wall {wall:7.1f} s  "
                 f"{cpu / cars:5.2f} s/car = {cpu / cars / base:5.2f} yardsticks  "
                 f"bag {row['bag_mb']:6.0f} MB  (yardstick after it {after:.2f} s)")
@@ -114,13 +116,14 @@ def markdown_train(rows: list[dict], pinned: str) -> str:
              f"wayside_wheel_flat passage to a bag in the same run, the mean of its runs "
              f"before and after the train ({rows[0]['baseline_cpu_s']:.2f} s for the first)."
              if rows else "", "",
-             "| cars | wheels | groups | steps | messages | CPU s | wall s | s/car | "
-             "car / yardstick | bag MB | wall on N workers / serial |",
-             "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+             "| cars | wheels | groups | steps | truck steps stepped | messages | CPU s | wall s "
+             "| s/car | car / yardstick | bag MB | wall on N workers / serial |",
+             "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
         par = (f"{r['parallel_wall_ratio']:.2f} (N = {r['workers']})"
                if "parallel_wall_ratio" in r else "-")
         lines.append(f"| {r['cars']} | {r['wheels']} | {r['groups']} | {r['steps']:,} | "
+                     f"{r['stepped']:,} | "
                      f"{r['messages']:,} | {r['cpu_s']:.1f} | {r['wall_s']:.1f} | "
                      f"{r['cpu_per_car_s']:.2f} | {r['car_in_baselines']:.2f} | "
                      f"{r['bag_mb']:.0f} | {par} |")
