@@ -352,6 +352,55 @@ def test_a_rolling_start_has_no_start_up_jolt():
     assert not Simulation(load_scenario("wayside_wheel_flat")).v.any()
 
 
+#: a 3-car loaded train with an out-of-round wheel on car 2's trailing truck, past the site
+REUSE_TRAIN = {"cars": [{"type": "coal_286k", "load": "loaded", "repeat": 3}],
+               "defects": [{"car": 2, "axle": 4, "side": "left", "type": "out_of_round",
+                            "orders": [3], "amplitudes_m": [2e-4]}]}
+REUSE_SET = {"defects": [], "vehicle_start_m": -3.0, "distance_m": 70.0,
+             "integrator.dt_rule": "accuracy"}
+REUSE_SENSORS = ["sensor.crib_3_left.force", "sensor.crib_3_right.acceleration"]
+
+#: run in a fresh process: the streams replaying and stepping every group, serial and on two
+#: workers, compared to the bit; prints the first difference or "same"
+REUSE_CODE = """
+import json, sys
+import numpy as np
+from rail_dyn import load_scenario
+from rail_dyn.model.consist import train_from_mapping
+from rail_dyn.stepping.passage import plan_passage
+
+def main():
+    train_d, sets, sensors = json.loads(sys.argv[1])
+    train = train_from_mapping(train_d)
+    sc = load_scenario("wayside_wheel_flat", sets)
+    sensors = set(sensors)
+
+    def stream(**kw):
+        return list(plan_passage(sc, train, 10).stream(keys=sensors, **kw))
+
+    want = stream(reuse=False)
+    for name, got in (("replayed", stream()), ("replayed, 2 workers", stream(workers=2))):
+        if [k for k, _ in got] != [k for k, _ in want]:
+            return f"{name}: another sequence of items"
+        for (kind, a), (_, b) in zip(want, got):
+            if kind == "group":
+                if a[0] != b[0] or a[1] != b[1]:
+                    return f"{name}: group {a[0].index}'s truths differ"
+                continue
+            for k in sorted(sensors | {"step", "t"}):
+                if not np.array_equal(a[k], b[k]):
+                    d = np.flatnonzero(a[k] != b[k])
+                    return f"{name}: {k} differs at {d.size} samples from {d[0]}"
+            for (g1, s1, f1), (g2, s2, f2) in zip(a["truth"], b["truth"]):
+                if g1 != g2 or not np.array_equal(s1, s2) or not np.array_equal(f1, f2):
+                    return f"{name}: group {g1}'s contact forces differ"
+    return "same"
+
+if __name__ == "__main__":
+    print(main())
+"""
+
+
 @needs_numba
 @pytest.mark.slow
 def test_groups_of_the_same_round_trucks_are_stepped_once_to_the_same_bits():
@@ -360,14 +409,13 @@ def test_groups_of_the_same_round_trucks_are_stepped_once_to_the_same_bits():
     the pair with the out-of-round wheel (its own). Each group's leading axle is on the output
     grid, within half a sample of the train's geometry. The stream that replays the
     repeated groups' samples equals the one that steps every group, to the bit, in one
-    process and in two workers."""
-    oor = {"car": 2, "axle": 4, "side": "left", "type": "out_of_round", "orders": [3],
-           "amplitudes_m": [2e-4]}
-    train = train_from_mapping({"cars": [{"type": "coal_286k", "load": "loaded",
-                                          "repeat": 3}], "defects": [oor]})
-    sc = load_scenario("wayside_wheel_flat", {"defects": [], "vehicle_start_m": -3.0,
-                                              "distance_m": 70.0,
-                                              "integrator.dt_rule": "accuracy"})
+    process and in two workers (in a fresh process, as a user's run is: see
+    docs/trains.md)."""
+    import json
+    import subprocess
+    import sys
+    train = train_from_mapping(REUSE_TRAIN)
+    sc = load_scenario("wayside_wheel_flat", REUSE_SET)
     p = plan_passage(sc, train, 10)
     grid = sc.speed * sc.dt * 10
     keys = [p.reuse_key(g) for g in p.groups]
@@ -378,21 +426,8 @@ def test_groups_of_the_same_round_trucks_are_stepped_once_to_the_same_bits():
     for g, exact in zip(p.groups, truck_groups(train)):
         assert g.lead_m / grid == pytest.approx(round(g.lead_m / grid), abs=1e-9)
         assert abs(g.lead_m - exact.lead_m) <= grid / 2 + 1e-12
-    sensors = {"sensor.crib_3_left.force", "sensor.crib_3_right.acceleration"}
-
-    def stream(**kw):
-        return list(plan_passage(sc, train, 10).stream(keys=sensors, **kw))
-
-    want = stream(reuse=False)
-    for got in (stream(), stream(workers=2)):
-        assert [k for k, _ in got] == [k for k, _ in want]
-        for (kind, a), (_, b) in zip(want, got):
-            if kind == "group":
-                assert a[0] == b[0] and a[1] == b[1]
-                continue
-            assert a.keys() == b.keys()
-            for k in sensors | {"step", "t"}:
-                assert np.array_equal(a[k], b[k]), k
-            assert len(a["truth"]) == len(b["truth"])
-            for (g1, s1, f1), (g2, s2, f2) in zip(a["truth"], b["truth"]):
-                assert g1 == g2 and np.array_equal(s1, s2) and np.array_equal(f1, f2)
+    run = subprocess.run([sys.executable, "-c", REUSE_CODE,
+                          json.dumps([REUSE_TRAIN, REUSE_SET, REUSE_SENSORS])],
+                         capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.strip().splitlines()[-1] == "same", run.stdout
