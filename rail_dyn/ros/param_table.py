@@ -62,9 +62,10 @@ NODE_PARAMS = (
     ParamSpec("foxglove_wait_s", 0.0, "double", "with foxglove: wait up to this long for a "
               "client to connect before the first sample", lower=0.0, upper=3600.0),
     ParamSpec("min_subscribers", 0, "integer", "within match_wait_s, also wait until at least "
-              "this many subscribers have matched a wayside output (rail-dyn wayside passes 1: "
-              "its detector is subscribed before the simulator starts, and a new participant "
-              "may not yet see it in the graph)", lower=0, upper=1000),
+              "this many subscribers have matched a wayside output (rail-dyn wayside passes "
+              "the subscribers it sees on the cribs, its detector's among them: they are "
+              "subscribed before the simulator starts, and a new participant may not yet see "
+              "them in the graph)", lower=0, upper=1000),
 )
 
 

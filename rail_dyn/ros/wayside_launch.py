@@ -132,8 +132,13 @@ def run_wayside(scenario: str, overrides: dict, *, namespace: str = "/rail_dyn",
                 raise RailDynError(f"the impact detector exited ({det.returncode}) at start")
             if time.monotonic() - t0 > 60:
                 raise RailDynError("the impact detector did not subscribe within 60 s")
+        # the simulator, a new participant, waits until as many subscribers as this node
+        # sees on the cribs (the detector, and any other listener started before) have
+        # matched one of its topics: with 1, another listener seen first let a loaded
+        # machine start the run before it had matched the detector
+        n = node.count_subscribers(resolve(namespace, "wayside/cribs"))
         sim = subprocess.Popen(py + ["rail_dyn.ros.simulator_node"] + _ros_args(
-            namespace, "--params-file", str(pfile), "-p", "min_subscribers:=1"), env=env)
+            namespace, "--params-file", str(pfile), "-p", f"min_subscribers:={n}"), env=env)
         procs.append(sim)
         say(f"  started rail_dyn_simulator (pid {sim.pid}), recording {bag}")
         while sim.poll() is None and not stop():
