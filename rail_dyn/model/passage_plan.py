@@ -234,11 +234,12 @@ def plan_train(scenario, train: Train, every: int, *, gap_m: float = GROUP_GAP_M
     # and 10 kHz, a group arriving up to half a sample early or late), so that every group
     # is simulated from a grid point: groups of the same trucks with round wheels start
     # from the same chainage and their simulations are the same (``Passage.reuse_key``)
-    groups = [replace(g, lead_m=round(g.lead_m / grid) * grid)
-              for g in truck_groups(train, gap_m)]
+    groups = []
     starts, counts, start_m = [], [], []
-    for g in groups:
+    for g in truck_groups(train, gap_m):
         q = round(g.lead_m / grid)
+        g = replace(g, lead_m=q * grid)
+        groups.append(g)
         lead, tail = group_reach(sc, g, lead_m, tail_m)
         # the grid point at or before ``lead`` ahead of the site, in grid points from the
         # train's start: the same number (so the same chainage) for every round group

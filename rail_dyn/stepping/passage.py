@@ -310,43 +310,45 @@ class Passage(PassagePlan):
                     yield "samples", out
                 yield "group", (g, truths)
 
+    def replay_sources(self, keys: Optional[set] = None, reuse: bool = True) -> list:
+        """Per group, the index of the group whose run it takes: itself where it is
+        stepped, else the first earlier group with its :meth:`reuse_key`."""
+        first: dict = {}
+        out = []
+        for i, g in enumerate(self.groups):
+            k = self.reuse_key(g, keys) if reuse else None
+            out.append(i if k is None else first.setdefault(k, i))
+        return out
+
     def stepped_truck_steps(self, keys: Optional[set] = None) -> int:
         """The steps a run steps, a truck's step each (what it costs: replayed groups
         cost next to nothing)."""
-        seen: set = set()
-        n = 0
-        for g, k, c in zip(self.groups, (self.reuse_key(g, keys) for g in self.groups),
-                           self.counts):
-            if k is None or k not in seen:
-                n += c * len(g.trucks)
-            seen.add(k)
-        return n
+        return sum(c * len(g.trucks) for i, (g, c, src) in
+                   enumerate(zip(self.groups, self.counts, self.replay_sources(keys)))
+                   if src == i)
 
     def _local_runs(self, keys, workers: int, reuse: bool) -> Iterator[Iterable]:
         """Each group's :meth:`local_run`, in group order: stepped here or in workers, or
-        (``reuse``) an earlier group's with the same key, kept until its key's last group."""
-        rk = [self.reuse_key(g, keys) if reuse else None for g in self.groups]
-        first, last = {}, {}
-        for i, k in enumerate(rk):
-            if k is not None:
-                first.setdefault(k, i)
-                last[k] = i
-        todo = [i for i, k in enumerate(rk) if k is None or first[k] == i]
+        (``reuse``) an earlier group's with the same key, kept until the last group that
+        takes it."""
+        src = self.replay_sources(keys, reuse)
+        last = {s: i for i, s in enumerate(src)}
+        todo = [i for i, s in enumerate(src) if s == i]
         if workers > 1:
             from .parallel_groups import group_results
             stepped = group_results(self, todo, keys, workers)
         else:
             stepped = (self.local_run(self.groups[i], keys=keys) for i in todo)
         kept: dict = {}
-        for i, k in enumerate(rk):
-            if k is not None and first[k] != i:
-                run = kept[k]
+        for i, s in enumerate(src):
+            if s != i:
+                run = kept[s]
             else:
                 run = next(stepped)
-                if k is not None and last[k] != i:
-                    run = kept[k] = _frozen(run)
-            if k is not None and last[k] == i:
-                kept.pop(k, None)
+                if last[s] != i:
+                    run = kept[s] = _frozen(run)
+            if last[s] == i:
+                kept.pop(s, None)
             yield run
 
     def plan(self) -> "Passage":
